@@ -172,5 +172,10 @@ def real_mesh_files() -> list[str]:
                   if p.is_file() and p.suffix.lower() in SUPPORTED_FORMATS)
 
 
+def seconds(value: float) -> str:
+    """Seconds with two decimals below 10 s, one above."""
+    return f"{value:.2f}" if value < 10 else f"{value:.1f}"
+
+
 def ratio(numerator: float, denominator: float) -> float:
     return float(numerator / denominator) if denominator > 0 else float("nan")
