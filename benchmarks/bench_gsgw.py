@@ -1,7 +1,7 @@
-"""Global GSGW descriptor: the fast form g = K^T c against the dense g = S a, same run.
+"""Benchmark (b): the global GSGW descriptor, fast form g = K^T c against the dense g = S a.
 
 At m ~ 20k vertices (the real capitate of ../shared/data/meshes when present, else a
-20,000-vertex sphere) and R = 30 (p = 495), k = 31, this times
+20,000-vertex sphere) and R = 30 (p = 495), k = 31, this times, in the same process,
 
 - ``fast``: ``GSGWTransformer().transform([spectrum])`` -- ``c = (a^3) @ Phi^2`` then
   ``K^T c``, never building the p x m matrix ``S`` (kernel matrix included);
@@ -9,22 +9,40 @@ At m ~ 20k vertices (the real capitate of ../shared/data/meshes when present, el
   product, then ``S @ a``;
 - ``dense (row loop)``: ``S`` built row by row from the paper's formula,
   ``W(t, .) = a^2 * (Phi^2 @ g(t lambda))`` with ``Phi^2`` recomputed per row, as a
-  straightforward implementation does (the issue's ~2.1 s reference);
+  straightforward implementation does;
 
-checks that all three agree to 1e-10, prints best-of-n times and the ratios, and exits
-with status 1 when the fast form is less than ``--min-ratio`` (50, the issue's target)
-times faster than the *best* dense form.
+checks that all three agree to 1e-10, and prints the medians over ``--repeat`` calls
+(the row loop: half as many) and the ratios dense / fast. A full run exits with status 1
+when the fast form is less than ``--min-ratio`` (50, the GSGW issue's target) times faster
+than the *best* dense form.
 
-Run (with the package installed, ``pip install -e .``): ``python benchmarks/bench_gsgw.py``
+Usage::
+
+    python benchmarks/bench_gsgw.py           # capitate (or 20k sphere), 7 repeats
+    python benchmarks/bench_gsgw.py --quick   # 5,000-vertex sphere, 3 repeats, no target
+
+Results: ``benchmarks/results/bench_gsgw.{json,md}``.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
+from _common import (
+    RESULTS,
+    SHARED_MESHES,
+    machine_info,
+    machine_markdown,
+    markdown_table,
+    median,
+    ratio,
+    time_summary,
+    timed,
+    write_results,
+)
+from threadpoolctl import threadpool_limits
 
 from sklearn_gsgw.datasets import make_sphere
 from sklearn_gsgw.descriptors import GSGWTransformer
@@ -32,8 +50,7 @@ from sklearn_gsgw.descriptors.kernels import gsgw_kernel_matrix
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.spectrum import compute_spectrum
 
-CAPITATE = (Path(__file__).resolve().parents[2] / "shared" / "data" / "meshes"
-            / "ControlSample1_R_Capitate_Mesh.vtk")
+CAPITATE = SHARED_MESHES / "ControlSample1_R_Capitate_Mesh.vtk"
 RESOLUTION = 30
 
 
@@ -56,37 +73,62 @@ def dense_row_loop(spectrum):
     return np.array(rows) @ a
 
 
-def best_time(func, repeat):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = func()
-        times.append(time.perf_counter() - start)
-    return min(times), result
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--quick", action="store_true", help="5,000-vertex sphere, 3 repeats")
+    parser.add_argument("--repeat", type=int, help="calls per form (median kept; 7, quick 3)")
     parser.add_argument("--min-ratio", type=float, default=50.0)
+    parser.add_argument("--threads", type=int, default=1, help="BLAS threads")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
-    mesh = load_mesh(CAPITATE) if CAPITATE.is_file() else make_sphere(20_000)
+    repeat = args.repeat or (3 if args.quick else 7)
+    if args.quick:
+        mesh = make_sphere(5_000)
+    elif CAPITATE.is_file():
+        mesh = load_mesh(CAPITATE)
+    else:
+        print(f"{CAPITATE} is absent: using a 20,000-vertex sphere")
+        mesh = make_sphere(20_000)
+    info = machine_info()
     spectrum = compute_spectrum(mesh, 31)
-    print(f"mesh {mesh.name}: m = {spectrum.n_vertices}, k = {spectrum.n_eigs}, R = {RESOLUTION}")
     gsgw = GSGWTransformer(resolution=RESOLUTION).fit([spectrum])
-    t_fast, fast = best_time(lambda: gsgw.transform([spectrum])[0], args.repeat)
-    t_blas, blas = best_time(lambda: dense_blas(spectrum), args.repeat)
-    t_loop, loop = best_time(lambda: dense_row_loop(spectrum), max(1, args.repeat // 2))
-    for name, value in (("dense BLAS", blas), ("dense row loop", loop)):
-        error = np.max(np.abs(fast - value)) / np.max(np.abs(value))
+    forms = {
+        "fast K^T c": (lambda: gsgw.transform([spectrum])[0], repeat),
+        "dense S a (BLAS)": (lambda: dense_blas(spectrum), repeat),
+        "dense S a (row loop)": (lambda: dense_row_loop(spectrum), max(1, repeat // 2)),
+    }
+    times, values = {}, {}
+    with threadpool_limits(args.threads):
+        for name, (func, n) in forms.items():
+            times[name], values[name] = timed(func, n)
+    fast = "fast K^T c"
+    errors = {name: float(np.max(np.abs(values[fast] - value)) / np.max(np.abs(value)))
+              for name, value in values.items()}
+    for name, error in errors.items():
         assert error < 1e-10, f"fast form differs from {name}: {error:.2e}"
-    print(f"fast  K^T c          {t_fast * 1e3:9.2f} ms")
-    print(f"dense S a (BLAS)     {t_blas * 1e3:9.2f} ms   ratio {t_blas / t_fast:7.1f}x")
-    print(f"dense S a (row loop) {t_loop * 1e3:9.2f} ms   ratio {t_loop / t_fast:7.1f}x")
-    ratio = min(t_blas, t_loop) / t_fast
-    print(f"{'PASS' if ratio >= args.min_ratio else 'FAIL'}: fast form {ratio:.0f}x faster than "
-          f"the best dense form (target >= {args.min_ratio:g}x)")
-    return 0 if ratio >= args.min_ratio else 1
+    medians = {name: median(t) for name, t in times.items()}
+    best_dense = min(medians["dense S a (BLAS)"], medians["dense S a (row loop)"])
+    target = best_dense / medians[fast]
+    rows = [[name, len(times[name]), f"{medians[name] * 1e3:.2f}",
+             f"{ratio(medians[name], medians[fast]):.1f}x", f"{errors[name]:.1e}"]
+            for name in forms]
+    text = (f"## (b) global GSGW: fast form against the dense S a\n\n{machine_markdown(info)}\n"
+            f"Mesh {mesh.name}: m = {spectrum.n_vertices:,}, k = {spectrum.n_eigs}, "
+            f"R = {RESOLUTION} (p = {len(values[fast])}), {args.threads} BLAS thread(s). Median "
+            "wall milliseconds over the calls; ratio = form / fast form, same process.\n\n"
+            + markdown_table(["form", "calls", "median ms", "ratio to fast", "max rel. diff"],
+                             rows)
+            + f"\nFast form {target:.0f}x faster than the best dense form (target >= "
+              f"{args.min_ratio:g}x).\n")
+    print(text)
+    write_results(args.out, "bench_gsgw",
+                  {"machine": info, "mesh": mesh.name, "n_vertices": spectrum.n_vertices,
+                   "k": spectrum.n_eigs, "threads": args.threads, "resolution": RESOLUTION,
+                   "times": {name: time_summary(t) for name, t in times.items()},
+                   "ratios_to_fast": {name: ratio(medians[name], medians[fast])
+                                      for name in forms},
+                   "max_rel_diff": errors, "best_dense_over_fast": target}, text)
+    return 0 if args.quick or target >= args.min_ratio else 1
 
 
 if __name__ == "__main__":
