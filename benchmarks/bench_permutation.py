@@ -1,35 +1,50 @@
-"""Speed of the vectorized permutation engine against refitting statsmodels per permutation.
+"""Benchmark (c): the vectorized permutation engine against refitting statsmodels per permutation.
 
 Setting of the acceptance criterion: n = 20 shapes in two groups of 10, p = 18 PCA scores,
-10,000 label permutations (target: <= 0.1 s). The statsmodels baseline refits
-``MANOVA(endog, exog).mv_test()`` (the array interface, the fastest statsmodels path) and,
-for reference, ``MANOVA.from_formula(...).mv_test()``; both are timed on ``--baseline``
-permutations (default 200) and extrapolated linearly to 10,000, which is exact up to timing
-noise since every refit does the same work.
+10,000 label permutations (target: <= 0.1 s). Timed in the same process:
 
-Run: ``python benchmarks/bench_permutation.py [--permutations 10000] [--baseline 200]``
+- ``engine``: ``permuted_statistics`` (draw the permutations and all four statistics);
+- ``GroupShapeTest.fit``: the estimator (engine, statsmodels table, checks);
+- the baseline, ``MANOVA(endog, exog).mv_test()`` refitted per permutation (the array
+  interface, the fastest statsmodels path), and for reference
+  ``MANOVA.from_formula(...).mv_test()``. Both are timed on ``--baseline`` permutations
+  (default 200; the formula loop on a quarter of them) and extrapolated linearly to
+  ``--permutations``, which is exact up to timing noise since every refit does the same work.
+
+Medians over ``--repeats`` calls (the baselines: over ``--repeats`` passes of their
+permutation batch); ratios = baseline / engine. The engine's Wilks lambdas are checked
+against statsmodels' on the baseline permutations.
+
+Usage::
+
+    python benchmarks/bench_permutation.py           # 10,000 permutations, 7 repeats
+    python benchmarks/bench_permutation.py --quick   # 1,000 permutations, baseline on 20
+
+Results: ``benchmarks/results/bench_permutation.{json,md}``.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from _common import (
+    RESULTS,
+    machine_info,
+    machine_markdown,
+    markdown_table,
+    median,
+    time_summary,
+    timed,
+    write_results,
+)
 from sklearn.decomposition import PCA
 from statsmodels.multivariate.manova import MANOVA
+from threadpoolctl import threadpool_limits
 
 from sklearn_gsgw.stats import GroupShapeTest, draw_permutations, permuted_statistics
-
-
-def best_time(func, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def statsmodels_loop(X, y, permutations):
@@ -52,46 +67,66 @@ def formula_loop(X, y, permutations):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--permutations", type=int, default=10_000)
-    parser.add_argument("--baseline", type=int, default=200)
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--quick", action="store_true",
+                        help="1,000 permutations, baselines on 20, 3 repeats")
+    parser.add_argument("--permutations", type=int, help="permutations (10,000; quick 1,000)")
+    parser.add_argument("--baseline", type=int, help="permutations refitted (200; quick 20)")
+    parser.add_argument("--repeats", type=int, help="repeats (median kept; 7, quick 3)")
+    parser.add_argument("--threads", type=int, default=1, help="BLAS threads")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
+    B = args.permutations or (1_000 if args.quick else 10_000)
+    n_base = args.baseline or (20 if args.quick else 200)
+    repeats = args.repeats or (3 if args.quick else 7)
+    n_formula = max(1, n_base // 4)
+    info = machine_info()
 
     rng = np.random.default_rng(0)
-    n, p, B = 20, 18, args.permutations
+    n, p = 20, 18
     # the paper's setting: PCA(18) scores of 495 correlated descriptor features
     features = rng.standard_normal((n, 495)) @ (np.eye(495) + 0.2 * rng.standard_normal((495, 495)))
     X = PCA(n_components=p).fit_transform(features)
     y = np.repeat([0, 1], n // 2)
+    perms = draw_permutations(n, n_base, 1)
 
-    engine = best_time(lambda: permuted_statistics(X, y, draw_permutations(n, B, 0)),
-                       args.repeats)
-    estimator = best_time(lambda: GroupShapeTest(n_permutations=B, random_state=0).fit(X, y),
-                          args.repeats)
-
-    perms = draw_permutations(n, args.baseline, 1)
-    start = time.perf_counter()
-    slow = statsmodels_loop(X, y, perms)
-    loop_per_perm = (time.perf_counter() - start) / args.baseline
-    start = time.perf_counter()
-    formula_loop(X, y, perms[: max(1, args.baseline // 4)])
-    formula_per_perm = (time.perf_counter() - start) / max(1, args.baseline // 4)
-    fast = permuted_statistics(X, y, perms)["wilks"].to_numpy()
+    with threadpool_limits(args.threads):
+        engine, _ = timed(lambda: permuted_statistics(X, y, draw_permutations(n, B, 0)), repeats)
+        estimator, _ = timed(
+            lambda: GroupShapeTest(n_permutations=B, random_state=0).fit(X, y), repeats)
+        loop, slow = timed(lambda: statsmodels_loop(X, y, perms), repeats)
+        formula, _ = timed(lambda: formula_loop(X, y, perms[:n_formula]), repeats)
+        fast = permuted_statistics(X, y, perms)["wilks"].to_numpy()
     max_rel_err = float(np.max(np.abs(fast / slow - 1)))
 
-    loop_total, formula_total = loop_per_perm * B, formula_per_perm * B
-    print(f"n={n}, p={p}, two groups of {n // 2}, {B} permutations (best of {args.repeats})")
-    print(f"  vectorized engine (draw + all four statistics): {engine * 1e3:8.1f} ms"
-          f"   target <= 100 ms: {'OK' if engine <= 0.1 else 'MISSED'}")
-    print(f"  GroupShapeTest.fit (+ statsmodels table, checks): {estimator * 1e3:8.1f} ms")
-    print(f"  statsmodels MANOVA(endog, exog) loop: {loop_per_perm * 1e3:.2f} ms/permutation, "
-          f"{loop_total:.1f} s extrapolated from {args.baseline} -> ratio "
-          f"{loop_total / engine:,.0f}x")
-    print(f"  statsmodels from_formula loop:        {formula_per_perm * 1e3:.2f} ms/permutation, "
-          f"{formula_total:.1f} s extrapolated from {max(1, args.baseline // 4)} -> ratio "
-          f"{formula_total / engine:,.0f}x")
-    print(f"  max relative difference engine vs statsmodels Wilks on {args.baseline} "
-          f"permutations: {max_rel_err:.1e}")
+    per_perm = {"statsmodels MANOVA(endog, exog) loop": [t / n_base for t in loop],
+                "statsmodels from_formula loop": [t / n_formula for t in formula]}
+    totals = {"vectorized engine (draw + four statistics)": median(engine),
+              "GroupShapeTest.fit (+ statsmodels table, checks)": median(estimator)}
+    totals |= {name: median(t) * B for name, t in per_perm.items()}
+    base = median(engine)
+    verdict = ("met" if base <= 0.1 else "MISSED") if B == 10_000 else "not tested at this B"
+    rows = [[name, f"{seconds:.3f}", f"{seconds / base:,.1f}x",
+             "measured" if name in list(totals)[:2] else
+             f"extrapolated from {n_base if 'exog' in name else n_formula}"]
+            for name, seconds in totals.items()]
+    text = (f"## (c) permutation test against the statsmodels refit loop\n\n"
+            f"{machine_markdown(info)}\n"
+            f"n = {n}, p = {p}, two groups of {n // 2}, {B:,} permutations, {args.threads} "
+            f"BLAS thread(s); median seconds over {repeats} repeats; ratio = time / engine "
+            f"time (same process). Target: engine <= 0.1 s for 10,000 permutations "
+            f"({verdict}). Engine vs "
+            f"statsmodels Wilks lambda on {n_base} permutations: max relative difference "
+            f"{max_rel_err:.1e}.\n\n"
+            + markdown_table([f"method ({B:,} permutations)", "seconds", "ratio to engine",
+                              "how"], rows))
+    print(text)
+    write_results(args.out, "bench_permutation",
+                  {"machine": info, "n": n, "p": p, "permutations": B, "baseline": n_base,
+                   "threads": args.threads, "engine": time_summary(engine),
+                   "estimator": time_summary(estimator),
+                   "baseline_per_permutation": {k: time_summary(v) for k, v in per_perm.items()},
+                   "totals_s": totals, "ratios_to_engine": {k: v / base for k, v in totals.items()},
+                   "max_rel_diff_wilks": max_rel_err}, text)
 
 
 if __name__ == "__main__":
