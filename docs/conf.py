@@ -64,8 +64,6 @@ exclude_patterns = [
     "auto_examples/*.md5",
     "auto_examples/*.json",
     "sg_execution_times.rst",
-    # the worked example that used to live here moved into the gallery
-    "examples",
 ]
 
 # MyST: the Markdown pages keep their Markdown; $...$ / $$...$$ are LaTeX.

@@ -1,4 +1,4 @@
-"""The documentation examples run and reach their stated results."""
+"""The gallery examples (examples/, run by the docs build) reach their stated results."""
 
 from __future__ import annotations
 
@@ -10,12 +10,12 @@ import pytest
 
 from sklearn_gsgw.descriptors.gsgw import MixedResolutionWarning
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 @pytest.mark.slow
 def test_classify_bone_type_reaches_95_percent_grouped_accuracy(capsys):
-    example = runpy.run_path(str(EXAMPLES / "classify_bone_type.py"), run_name="example")
+    example = runpy.run_path(str(EXAMPLES / "plot_classify_bone_type.py"), run_name="example")
     with warnings.catch_warnings():
         # The seed GSGW warns that mean vertex areas differ between bone types: that is
         # intended here (size is part of what tells the bones apart).

@@ -1,8 +1,11 @@
-"""Which bone is it? Predict the carpal-bone type from spectral shape descriptors.
+"""
+Which bone is it? Classification from spectral descriptors
+==========================================================
 
-The synthetic cohort (:func:`sklearn_gsgw.datasets.make_carpal_cohort`) holds nine bone types
-per wrist. Each descriptor -- the GSGW with the paper's seed weighting, the GSGW with
-normalized weighting and the GPS embedding -- feeds the same scikit-learn pipeline::
+Predict the carpal-bone type from spectral shape descriptors. The synthetic cohort
+(:func:`sklearn_gsgw.datasets.make_carpal_cohort`) holds nine bone types per wrist. Each
+descriptor -- the GSGW with the paper's seed weighting, the GSGW with normalized weighting
+and the GPS embedding -- feeds the same scikit-learn pipeline::
 
     descriptor -> log -> StandardScaler -> PCA -> LinearDiscriminantAnalysis
 
@@ -16,12 +19,16 @@ scales as the squared mean vertex area), so the logarithm turns size into a shif
 linear discriminant can separate from shape. Linear discriminant analysis pools the
 within-bone covariance (mostly subject variation) over the nine classes.
 
-Run it with ``python docs/examples/classify_bone_type.py``.
+The documentation build runs it on 8 subjects (144 meshes, 4 folds). Run
+``python examples/plot_classify_bone_type.py --full`` for the paper-sized cohort of 20
+subjects (360 meshes, 5 folds), whose accuracies are quoted in the datasets page.
 """
 
 from __future__ import annotations
 
+import sys
 import time
+import warnings
 
 import numpy as np
 from sklearn.decomposition import PCA
@@ -31,8 +38,12 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer, StandardScaler
 
 from sklearn_gsgw.datasets import make_carpal_cohort
-from sklearn_gsgw.descriptors import GPSEmbedding, GSGWTransformer
+from sklearn_gsgw.descriptors import GPSEmbedding, GSGWTransformer, MixedResolutionWarning
 from sklearn_gsgw.spectrum import LBOSpectrum
+
+# %%
+# The descriptors and the classifier
+# ----------------------------------
 
 N_EIGS = 31
 RESOLUTION = 30
@@ -53,6 +64,13 @@ def classifier(descriptor, n_components=15):
     return make_pipeline(descriptor, FunctionTransformer(np.log, feature_names_out="one-to-one"),
                          StandardScaler(), PCA(n_components=n_components),
                          LinearDiscriminantAnalysis())
+
+
+# %%
+# Grouped cross-validation
+# ------------------------
+#
+# ``main`` computes the spectra once, then cross-validates each descriptor's pipeline.
 
 
 def main(n_female=10, n_male=10, n_splits=5, random_state=0, n_jobs=None, verbose=True):
@@ -95,5 +113,25 @@ def main(n_female=10, n_male=10, n_splits=5, random_state=0, n_jobs=None, verbos
     return accuracies
 
 
+# %%
+# Results
+# -------
+#
+# The seed GSGW warns that the mean vertex areas differ between bone types
+# (:class:`~sklearn_gsgw.descriptors.MixedResolutionWarning`): that is intended here, since
+# size is part of what tells the bones apart.
+
 if __name__ == "__main__":
-    main()
+    SMALL = {"n_female": 4, "n_male": 4, "n_splits": 4}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MixedResolutionWarning)
+        accuracies = main(**({} if "--full" in sys.argv[1:] else SMALL))
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 2.5), layout="constrained")
+    ax.barh(list(accuracies), list(accuracies.values()), color=["C0", "C1", "C2"])
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("grouped-CV accuracy (GroupKFold by subject)")
+    ax.invert_yaxis()
+    plt.show()
