@@ -1,22 +1,33 @@
-"""End-to-end wall time of ``gsgw demo``, and where the time goes.
+"""Benchmark (d): the full demo study (``gsgw demo``) end to end, by stage.
 
-Runs ``python -m sklearn_gsgw demo --out DIR --n-jobs N --quiet`` in a fresh
-subprocess (imports, cohort generation, 360 spectra of 1,502 vertices, four
-descriptors, 18 bone-sides x 4 descriptors x 1,000 permutations, the 6 x 5
-sensitivity grid, figures and report), once per ``--n-jobs`` value, and reads the
-per-stage timings the run records in ``parameters.json``. "startup + cohort +
+Runs ``python -m sklearn_gsgw demo --out DIR --n-jobs N --quiet`` in a fresh subprocess
+(imports, cohort generation, 360 spectra of 1,502 vertices, four descriptors,
+18 bone-sides x 4 descriptors x 1,000 permutations, the 6 x 5 sensitivity grid, figures
+and report), ``--repeat`` times per ``--n-jobs`` value with the values alternating, and
+reads the per-stage timings the run records in ``parameters.json``. "startup + cohort +
 report" is the wall time minus the study stages: interpreter start, imports, the
 synthetic cohort, drawing the four figures and writing the files.
 
-The target of the study issue is <= 120 s on 2 cores (goal <= 60 s). The machine
-load at the start is printed too: on a shared machine the numbers only mean
-something next to it.
+What the ratios mean (all medians of the same run):
 
-Run: ``python benchmarks/bench_demo.py [--n-jobs 1 2] [--out benchmarks/results]``
-(with the package installed, or ``PYTHONPATH=.`` from the repository root). It
-writes ``bench_demo.json`` and ``bench_demo.md`` into ``--out`` and exits with
-status 1 when a run with ``--n-jobs 2`` or ``-1`` (the default of ``gsgw demo``, all
-cores) takes longer than ``--limit``.
+- each stage's share of the end-to-end wall time (where the time goes);
+- the wall time of ``--n-jobs N`` against ``--n-jobs 1`` (the serial run is the baseline:
+  > 1x means the parallel run is faster). On a 2-core machine shared with other jobs the
+  parallel run can be *slower*; the load average at the start is printed with the table.
+
+There is no independent "naive" implementation of the whole study to compare against;
+the per-stage baselines are benchmarks (a)-(c).
+
+The study issue's target is <= 120 s on 2 cores (goal <= 60 s); a full run exits with
+status 1 when the median of ``--n-jobs 2`` or ``-1`` (all cores, the default of
+``gsgw demo``) exceeds ``--limit``.
+
+Usage::
+
+    python benchmarks/bench_demo.py           # --n-jobs 1 and -1, 3 rounds each
+    python benchmarks/bench_demo.py --quick   # `gsgw demo --quick`, one round each
+
+Results: ``benchmarks/results/bench_demo.{json,md}``.
 """
 
 from __future__ import annotations
@@ -24,21 +35,29 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
+from _common import (
+    REPO,
+    RESULTS,
+    machine_info,
+    machine_markdown,
+    markdown_table,
+    median,
+    ratio,
+    write_results,
+)
 
 
 def run_demo(n_jobs: int, extra: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "demo"
         env = dict(os.environ)
-        env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+        env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
         command = [sys.executable, "-m", "sklearn_gsgw", "demo", "--out", str(out),
                    "--n-jobs", str(n_jobs), "--quiet", *extra]
         started = time.perf_counter()
@@ -61,40 +80,62 @@ def run_demo(n_jobs: int, extra: list[str]) -> dict:
     }
 
 
-def markdown(results: list[dict], load: tuple, limit: float) -> str:
-    stages = list(results[0]["stages_s"])
-    header = ["n_jobs", "wall (s)", *[f"{s} (s)" for s in stages], "startup+cohort+report (s)"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for r in results:
-        cells = [str(r["n_jobs"]), f"{r['wall_s']:.1f}",
-                 *[f"{r['stages_s'][s]:.1f}" for s in stages],
-                 f"{r['startup_cohort_report_s']:.1f}"]
-        lines.append("| " + " | ".join(cells) + " |")
-    return (f"# gsgw demo benchmark\n\n{results[0]['n_meshes']} meshes, "
-            f"{results[0]['n_permutations']} permutations; target <= {limit:.0f} s on 2 cores "
-            f"(goal <= 60 s).\n\nMachine: {platform.processor() or platform.machine()}, "
-            f"{os.cpu_count()} logical CPUs, load average at start "
-            f"{load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}.\n\n" + "\n".join(lines) + "\n")
+def summarize(runs: list[dict]) -> list[dict]:
+    rows = []
+    for n_jobs in dict.fromkeys(r["n_jobs"] for r in runs):
+        case = [r for r in runs if r["n_jobs"] == n_jobs]
+        wall = median([r["wall_s"] for r in case])
+        stages = {s: median([r["stages_s"][s] for r in case]) for s in case[0]["stages_s"]}
+        stages["startup + cohort + report"] = median([r["startup_cohort_report_s"]
+                                                       for r in case])
+        rows.append({"n_jobs": n_jobs, "rounds": len(case), "wall_s": wall,
+                     "raw_wall_s": [r["wall_s"] for r in case], "stages_s": stages,
+                     "stage_share": {s: t / wall for s, t in stages.items()}})
+    serial = next((r for r in rows if r["n_jobs"] == 1), None)
+    for row in rows:
+        row["speedup_vs_serial"] = ratio(serial["wall_s"], row["wall_s"]) if serial else None
+    return rows
+
+
+def markdown(rows: list[dict], runs: list[dict], info: dict, limit: float) -> str:
+    stages = list(rows[0]["stages_s"])
+    header = ["n_jobs", "rounds", "wall s", "vs n_jobs=1",
+              *[f"{s} s (share)" for s in stages]]
+    table = markdown_table(header, [
+        [r["n_jobs"], r["rounds"], f"{r['wall_s']:.1f}",
+         f"{r['speedup_vs_serial']:.2f}x" if r["speedup_vs_serial"] else "--",
+         *[f"{r['stages_s'][s]:.1f} ({100 * r['stage_share'][s]:.0f}%)" for s in stages]]
+        for r in rows])
+    return (f"## (d) the demo study end to end, by stage\n\n{machine_markdown(info)}\n"
+            f"{runs[0]['n_meshes']} meshes, {runs[0]['n_permutations']} permutations; "
+            f"median wall seconds over the rounds, each a fresh `gsgw demo` process; share = "
+            f"stage / end-to-end wall time; 'vs n_jobs=1' = serial wall / this wall (> 1: "
+            f"faster than serial). Target <= {limit:.0f} s on 2 cores (goal <= 60 s).\n\n"
+            + table)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n-jobs", type=int, nargs="+", default=[-1, 1])
-    parser.add_argument("--out", type=Path, default=REPO_ROOT / "benchmarks" / "results")
+    parser.add_argument("--n-jobs", type=int, nargs="+", default=[1, -1])
+    parser.add_argument("--repeat", type=int, help="rounds per --n-jobs value (3; quick 1)")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--limit", type=float, default=120.0, help="seconds allowed on 2 cores")
-    parser.add_argument("--quick", action="store_true", help="time `gsgw demo --quick` instead")
+    parser.add_argument("--quick", action="store_true", help="time `gsgw demo --quick`, once")
     args = parser.parse_args(argv)
-    load = os.getloadavg()
+    info = machine_info()
     extra = ["--quick"] if args.quick else []
-    results = [run_demo(n, extra) for n in args.n_jobs]
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "bench_demo.json").write_text(json.dumps(
-        {"load_average": load, "cpu_count": os.cpu_count(), "quick": args.quick,
-         "results": results}, indent=2) + "\n")
-    report = markdown(results, load, args.limit)
-    (args.out / "bench_demo.md").write_text(report)
-    print(report)
-    slow = [r for r in results if r["n_jobs"] in (-1, 2) and r["wall_s"] > args.limit]
+    repeat = args.repeat or (1 if args.quick else 3)
+    runs = []
+    for _ in range(repeat):
+        for n in args.n_jobs:
+            runs.append(run_demo(n, extra))
+            print(f"n_jobs={n:>2}: wall {runs[-1]['wall_s']:.1f} s", flush=True)
+    rows = summarize(runs)
+    text = markdown(rows, runs, info, args.limit)
+    print("\n" + text)
+    write_results(args.out, "bench_demo", {"machine": info, "quick": args.quick,
+                                           "rows": rows, "runs": runs}, text)
+    slow = [r for r in rows if r["n_jobs"] in (-1, 2) and r["wall_s"] > args.limit]
     return 1 if slow and not args.quick else 0
 
 
