@@ -14,15 +14,22 @@ features, for several ``delta``, ``--power-datasets`` data sets each, with PCA(1
 paper's choice: only n - g - p + 1 = 1 denominator degree of freedom for Wilks' F, hence
 little power) and with fewer components for comparison.
 
+A validation of the statistics, not a timing: there is no baseline ratio here.
+
 Run: ``python benchmarks/calibration_group_test.py [--datasets 2000] [--permutations 1000]``
+(``--quick``: 200 null data sets, 200 permutations, 50 power data sets -- a smoke run whose
+rates are too noisy for the interval check). Results:
+``benchmarks/results/calibration_group_test.{json,md}``.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
+from _common import RESULTS, machine_info, machine_markdown, markdown_table, write_results
 from scipy.signal import lfilter
 from sklearn.decomposition import PCA
 
@@ -61,30 +68,49 @@ def rejection_rates(n_datasets, delta, n_permutations, seed, n_components=N_COMP
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--datasets", type=int, default=2000)
-    parser.add_argument("--permutations", type=int, default=1000)
-    parser.add_argument("--power-datasets", type=int, default=500)
+    parser.add_argument("--quick", action="store_true", help="small smoke run (noisy rates)")
+    parser.add_argument("--datasets", type=int)
+    parser.add_argument("--permutations", type=int)
+    parser.add_argument("--power-datasets", type=int)
     parser.add_argument("--deltas", type=float, nargs="+", default=[1.0, 2.0, 3.0, 4.0])
     parser.add_argument("--power-components", type=int, nargs="+", default=[18, 5])
+    parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
+    n_null = args.datasets or (200 if args.quick else 2000)
+    n_perm = args.permutations or (200 if args.quick else 1000)
+    n_power = args.power_datasets or (50 if args.quick else 500)
 
     start = time.perf_counter()
-    manova, permutation = rejection_rates(args.datasets, 0.0, args.permutations, seed=0)
+    manova, permutation = rejection_rates(n_null, 0.0, n_perm, seed=0)
     elapsed = time.perf_counter() - start
     ok = all(0.035 <= r <= 0.065 for r in (manova, permutation))
-    print(f"null: {args.datasets} data sets, n = 2 x {N_PER_GROUP}, {N_FEATURES} correlated "
-          f"features -> PCA({N_COMPONENTS}), Wilks, {args.permutations} permutations "
-          f"({elapsed:.1f} s)")
+    print(f"null: {n_null} data sets, n = 2 x {N_PER_GROUP}, {N_FEATURES} correlated "
+          f"features -> PCA({N_COMPONENTS}), Wilks, {n_perm} permutations ({elapsed:.1f} s)")
     print(f"  rejection rate at alpha = {ALPHA}: MANOVA p {manova:.4f}, permutation p "
           f"{permutation:.4f}   [0.035, 0.065]: {'OK' if ok else 'FAILED'}")
-    print(f"power: group 2 shifted by delta SDs in {len(SHIFTED_FEATURES)} of {N_FEATURES} "
-          f"features, {args.power_datasets} data sets each")
+    rows = [["null", f"PCA({N_COMPONENTS})", "0", n_null, f"{manova:.4f}", f"{permutation:.4f}"]]
+    power = []
     for k in args.power_components:
         for i, delta in enumerate(args.deltas, start=1):
-            manova, permutation = rejection_rates(args.power_datasets, delta,
-                                                  args.permutations, seed=i, n_components=k)
-            print(f"  PCA({k:2d}), delta = {delta:3.1f}: MANOVA p {manova:.3f}, "
-                  f"permutation p {permutation:.3f}")
+            p_manova, p_perm = rejection_rates(n_power, delta, n_perm, seed=i, n_components=k)
+            power.append({"components": k, "delta": delta, "manova": float(p_manova),
+                          "permutation": float(p_perm)})
+            rows.append(["power", f"PCA({k})", f"{delta:g}", n_power, f"{p_manova:.3f}",
+                         f"{p_perm:.3f}"])
+    info = machine_info()
+    text = ("## Calibration and power of GroupShapeTest\n\n" + machine_markdown(info)
+            + f"\nRejection rates at alpha = {ALPHA}, Wilks, {n_perm} permutations; group 2 "
+            f"shifted by delta SDs in {len(SHIFTED_FEATURES)} of {N_FEATURES} features. Null "
+            f"rates must lie in [0.035, 0.065]: {'OK' if ok else 'FAILED'}"
+            f"{' (quick run: too few data sets for the check)' if args.quick else ''}.\n\n"
+            + markdown_table(["case", "reduction", "delta", "data sets", "MANOVA p",
+                              "permutation p"], rows))
+    print("\n" + text)
+    write_results(args.out, "calibration_group_test",
+                  {"machine": info, "datasets": n_null, "permutations": n_perm,
+                   "power_datasets": n_power, "null": {"manova": float(manova),
+                                                       "permutation": float(permutation)},
+                   "null_ok": ok, "power": power, "null_seconds": elapsed}, text)
 
 
 if __name__ == "__main__":
