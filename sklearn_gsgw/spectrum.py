@@ -196,8 +196,9 @@ def compute_spectrum(
     return _spectrum_of_mesh(mesh, params, memory=None)
 
 
-def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory) -> Spectrum:
-    """Solve (or fetch from ``memory``, keyed by mesh content) and wrap as a Spectrum."""
+def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = None) -> Spectrum:
+    """Solve (or fetch from ``memory``, keyed by mesh content) and wrap as a Spectrum
+    named ``name`` (default: the mesh's name)."""
     solve = cached(memory, _eigenpairs, ignore=("vertices", "faces", "name"))
     values, vectors, areas, scale = solve(
         mesh_digest(mesh.vertices, mesh.faces), mesh.vertices, mesh.faces, params["n_eigs"],
@@ -206,7 +207,7 @@ def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory) -> Spectrum:
     )
     if scale != 1.0:
         mesh = mesh.with_vertices(mesh.vertices * scale)
-    return Spectrum(values, vectors, areas, mesh.name, mesh)
+    return Spectrum(values, vectors, areas, name or mesh.name, mesh)
 
 
 def _eigenpairs(digest, vertices, faces, n_eigs, mass, laplacian, normalize_area, solver,
@@ -240,15 +241,17 @@ def _check_components(eigenvalues, area, name, on_invalid):
     warnings.warn(message + "; their spectra are interleaved", RuntimeWarning, stacklevel=3)
 
 
-def _spectrum_of_item(indexed_item, *, params, memory):
-    """Coerce, check and solve one input item (runs inside a joblib worker)."""
+def _spectrum_of_item(indexed_item, *, params, memory, func=None):
+    """Coerce, check and solve one input item, then apply ``func`` (runs inside a joblib worker)."""
     from .io import as_mesh
     from .mesh import check_mesh
 
     index, item = indexed_item
     mesh = as_mesh(item, name=f"X[{index}]")
     mesh, _ = check_mesh(mesh, on_invalid=params["on_invalid"])
-    return _spectrum_of_mesh(mesh, params, memory)
+    spectrum = _spectrum_of_mesh(mesh, params, memory,
+                                 name=f"X[{index}]" if mesh.name == "mesh" else mesh.name)
+    return spectrum if func is None else func(spectrum)
 
 
 class LBOSpectrum(TransformerMixin, BaseEstimator):
@@ -367,6 +370,35 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         Returns
         -------
         spectra : list of Spectrum, length len(X)
+
+        Notes
+        -----
+        All ``len(X)`` spectra, eigenvectors included (``8 m k`` bytes each), are
+        held at once. When only a reduction of each spectrum is needed (a global
+        descriptor), :meth:`map_spectra` keeps just the reductions.
+        """
+        return self.map_spectra(X)
+
+    def map_spectra(self, X, func=None):
+        """Compute the spectrum of each mesh and hand it to ``func`` in the worker.
+
+        Each spectrum is dropped as soon as ``func`` returns, so peak memory is
+        that of ``n_jobs`` spectra plus the results, whatever ``len(X)``. The
+        descriptors use this to stream meshes into ``O(k)`` numbers per mesh.
+
+        Parameters
+        ----------
+        X : list of meshes
+            As in :meth:`transform`.
+        func : callable or None, default=None
+            Function of one :class:`Spectrum`; it must be picklable for
+            process-based joblib backends (loky, dask). ``None`` returns the
+            spectra themselves (:meth:`transform`).
+
+        Returns
+        -------
+        results : list, length len(X)
+            ``[func(spectrum_i) for each mesh i]``, in input order.
         """
         self._validate_params()
         if isinstance(X, (TriMesh, dict, str)) or not hasattr(X, "__len__"):
@@ -376,7 +408,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
             )
         params = {name: getattr(self, name) for name in
                   ("n_eigs", "mass", "laplacian", "normalize_area", "solver", "on_invalid")}
-        task = partial(_spectrum_of_item, params=params, memory=self.memory)
+        task = partial(_spectrum_of_item, params=params, memory=self.memory, func=func)
         return parallel_map(task, list(enumerate(X)), n_jobs=self.n_jobs, verbose=self.verbose,
                             desc="LBO spectra")
 

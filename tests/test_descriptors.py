@@ -1,6 +1,8 @@
 """Baseline descriptors (GPS, Shape-DNA, cShape-DNA, HKS, WKS, SIHKS) and the shared base."""
 
+import gc
 import pickle
+import weakref
 
 import numpy as np
 import pytest
@@ -98,6 +100,44 @@ def test_meshes_go_through_the_spectrum_estimator(cls, monkeypatch):
     fitted = cls(n_eigs=16, **small).fit(spectra)
     assert fitted.spectrum_ is None
     np.testing.assert_allclose(fitted.transform(meshes), from_meshes, rtol=1e-12)
+
+
+class _TrackingLBOSpectrum(LBOSpectrum):
+    """LBOSpectrum that records, as each spectrum is made, how many earlier ones are alive."""
+
+    def map_spectra(self, X, func=None):
+        self.alive_, self.most_alive_ = [], 0
+
+        def tracked(spectrum):
+            gc.collect()
+            self.most_alive_ = max(self.most_alive_, 1 + sum(r() is not None for r in self.alive_))
+            self.alive_.append(weakref.ref(spectrum))
+            return func(spectrum)
+
+        return super().map_spectra(X, tracked)
+
+
+@pytest.mark.filterwarnings("ignore::sklearn_gsgw.descriptors.MixedResolutionWarning")
+@pytest.mark.parametrize("cls", ALL)
+def test_meshes_stream_one_spectrum_at_a_time(cls):
+    """Given meshes, every descriptor but SIHKS frees each spectrum once it is summarized."""
+    meshes = [make_icosphere(2).with_vertices(make_icosphere(2).vertices * [1.0, 1.0, s])
+              for s in (1.0, 0.9, 0.8, 0.7)]
+    estimator = cls(spectrum=_TrackingLBOSpectrum(n_eigs=16), **SMALL.get(cls, {}))
+    X = estimator.fit_transform(meshes)
+    most_alive = estimator.spectrum_.most_alive_
+    assert most_alive == (len(meshes) if cls is SIHKS else 1)
+    X_again = estimator.transform(meshes)
+    assert estimator.spectrum_.most_alive_ == most_alive
+    np.testing.assert_allclose(X_again, X, rtol=1e-12)
+
+
+def test_summaries_hold_k_numbers_per_shape(sphere):
+    summaries = GSGWTransformer()._fit([sphere, sphere])
+    for summary in summaries:
+        assert not hasattr(summary, "eigenvectors") and not hasattr(summary, "vertex_areas")
+        assert summary.eigenvalues.shape == summary.weighted_squares.shape == (N_EIGS,)
+        assert summary.total_area == sphere.total_area and summary.n_vertices == 642
 
 
 def test_fewer_eigenpairs_than_n_eigs_names_the_mesh(sphere):

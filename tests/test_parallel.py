@@ -65,3 +65,39 @@ def test_progress_bar(capsys, n_jobs):
     assert "squares" in err and "3/3" in err
     parallel_map(square, range(3), n_jobs=n_jobs, verbose=0)
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_matches_serial():
+    """LBOSpectrum and the descriptors run unchanged on a dask.distributed cluster.
+
+    Two worker processes on loopback stand in for a cluster of machines; the
+    joblib dask backend ships each mesh to a worker and its result back.
+    """
+    distributed = pytest.importorskip("distributed", reason="needs the 'dask' extra")
+    import numpy as np
+
+    from sklearn_gsgw import GPSEmbedding, GSGWTransformer, LBOSpectrum
+    from sklearn_gsgw.datasets import make_icosphere
+
+    meshes = [make_icosphere(3).with_vertices(make_icosphere(3).vertices * [1.0, s, 1.0 / s])
+              for s in (1.0, 0.9, 0.8, 0.7, 1.2)]
+    spectrum = LBOSpectrum(n_eigs=20, n_jobs=2)
+    serial_spectra = LBOSpectrum(n_eigs=20).transform(meshes)
+    serial_gsgw = GSGWTransformer(resolution=8, spectrum=LBOSpectrum(n_eigs=20)).fit_transform(
+        meshes)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client, distributed.get_task_stream(client) as tasks:
+        with joblib.parallel_config(backend="dask"):
+            spectra = spectrum.transform(meshes)
+            gsgw = GSGWTransformer(resolution=8, spectrum=spectrum).fit_transform(meshes)
+            gps = GPSEmbedding(spectrum=spectrum).fit_transform(meshes)
+        cluster_workers = set(client.scheduler_info()["workers"])
+    assert tasks.data, "nothing ran on the cluster"
+    assert {task["worker"] for task in tasks.data} <= cluster_workers
+    for got, expected in zip(spectra, serial_spectra, strict=True):
+        np.testing.assert_allclose(got.eigenvalues, expected.eigenvalues, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(got.eigenvectors, expected.eigenvectors, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(gsgw, serial_gsgw, rtol=1e-12)
+    np.testing.assert_allclose(gps, GPSEmbedding().fit_transform(serial_spectra), rtol=1e-12)

@@ -213,6 +213,19 @@ def test_input_order_names_and_coercion():
         np.testing.assert_array_equal(spec.eigenvalues, compute_spectrum(mesh, 6).eigenvalues)
 
 
+def eigenvalue_sum(spectrum):
+    return spectrum.name, float(spectrum.eigenvalues.sum())
+
+
+def test_map_spectra_applies_func_in_input_order_and_names_unnamed_meshes():
+    meshes = [bumpy_sphere(3, seed=s, name="mesh") for s in range(3)] + [bumpy_sphere(3, seed=3)]
+    spectra = LBOSpectrum(n_eigs=6).transform(meshes)
+    assert [s.name for s in spectra][:3] == ["X[0]", "X[1]", "X[2]"]  # "mesh" means unnamed
+    expected = [eigenvalue_sum(s) for s in spectra]
+    assert LBOSpectrum(n_eigs=6).map_spectra(meshes, eigenvalue_sum) == expected
+    assert LBOSpectrum(n_eigs=6, n_jobs=2).map_spectra(meshes, eigenvalue_sum) == expected
+
+
 def test_n_jobs_2_matches_sequential():
     meshes = [bumpy_sphere(3, seed=s) for s in range(3)]
     sequential = LBOSpectrum(n_eigs=8, n_jobs=1).transform(meshes)

@@ -4,14 +4,24 @@ A descriptor turns a list of shapes into an ``(n_shapes, p)`` feature matrix. Th
 shapes are either :class:`~sklearn_gsgw.spectrum.Spectrum` objects (computed once,
 reused across a whole grid search) or meshes, which are first turned into spectra by
 the descriptor's ``spectrum`` estimator (an :class:`~sklearn_gsgw.spectrum.LBOSpectrum`).
-Subclasses only say what to learn from the training spectra (:meth:`_fit_spectra`),
-how to describe one spectrum (:meth:`_describe`) and how the features are named
-(:meth:`_feature_names`).
+Subclasses say what they keep of one spectrum (:meth:`_summarize`, by default a
+:class:`SpectrumSummary` of ``O(k)`` numbers), what to learn from the training
+summaries (:meth:`_fit_spectra`), how to describe them (:meth:`_describe`) and how
+the features are named (:meth:`_feature_names`).
+
+Memory: given meshes, a descriptor streams them through
+:meth:`LBOSpectrum.map_spectra <sklearn_gsgw.spectrum.LBOSpectrum.map_spectra>`:
+each worker solves one mesh, reduces its spectrum to the summary and drops the
+eigenvectors, so a batch of ``N`` meshes holds ``N`` summaries (``O(N k)`` numbers)
+plus ``n_jobs`` spectra in flight, never ``N`` eigenvector matrices. Given a list of
+``Spectrum`` objects, the caller holds them anyway.
 """
 
 from __future__ import annotations
 
 from abc import ABCMeta, abstractmethod
+from dataclasses import dataclass
+from functools import partial
 from numbers import Integral
 
 import numpy as np
@@ -21,13 +31,53 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..spectrum import Spectrum
 
-__all__ = ["SpectralDescriptor", "shape_name"]
+__all__ = ["SpectralDescriptor", "SpectrumSummary", "shape_name"]
 
 
 def shape_name(spectrum: Spectrum, position: int) -> str:
     """Name to quote for the ``position``-th input: its own name, or ``"X[i]"`` if it has none."""
     name = getattr(spectrum, "name", None)
     return name if name and name != "mesh" else f"X[{position}]"
+
+
+@dataclass(frozen=True, eq=False)
+class SpectrumSummary:
+    """What a global descriptor keeps of one spectrum: ``O(k)`` numbers, no eigenvectors.
+
+    Parameters
+    ----------
+    eigenvalues : ndarray of shape (k,)
+        The (truncated) eigenvalues ``lambda_1 <= ... <= lambda_k``.
+    total_area : float
+        Surface area ``A = sum_j a_j``.
+    n_vertices : int
+        Number of vertices ``m``.
+    name : str
+        The shape's name, quoted in error messages.
+    weighted_squares : ndarray of shape (k,) or None, default=None
+        The descriptor's eigenvector moments ``sum_j w_j phi_l(j)**2`` for its own
+        vertex weights ``w`` (GSGW: ``a_j w_j``; HKS, WKS: ``a_j / A``).
+    volume : float or None, default=None
+        Enclosed volume, when the descriptor needs it (Shape-DNA).
+    """
+
+    eigenvalues: np.ndarray
+    total_area: float
+    n_vertices: int
+    name: str
+    weighted_squares: np.ndarray | None = None
+    volume: float | None = None
+
+    @property
+    def n_eigs(self) -> int:
+        """Number of eigenvalues k."""
+        return int(self.eigenvalues.shape[0])
+
+    @classmethod
+    def of(cls, spectrum: Spectrum, weighted_squares=None, volume=None) -> SpectrumSummary:
+        """The summary of ``spectrum`` carrying the given moments."""
+        return cls(spectrum.eigenvalues, spectrum.total_area, spectrum.n_vertices,
+                   spectrum.name, weighted_squares, volume)
 
 
 class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
@@ -67,12 +117,21 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
     _min_eigs = 1
 
     # -- subclass hooks ---------------------------------------------------------------
-    def _fit_spectra(self, spectra: list[Spectrum]) -> None:
-        """Learn population-level parameters (grids, sizes) from the training spectra."""
+    def _summarize(self, spectrum: Spectrum) -> SpectrumSummary | Spectrum:
+        """What is kept of one prepared (truncated, checked) spectrum.
+
+        It may depend on the parameters but not on anything learned in ``fit``: in
+        ``fit_transform`` on meshes, the summaries are made before ``fit`` ends.
+        The default keeps the eigenvalues, area and size only.
+        """
+        return SpectrumSummary.of(spectrum)
+
+    def _fit_spectra(self, spectra: list[SpectrumSummary | Spectrum]) -> None:
+        """Learn population-level parameters (grids, sizes) from the training summaries."""
 
     @abstractmethod
-    def _describe(self, spectra: list[Spectrum]) -> np.ndarray:
-        """The ``(n_shapes, n_features_out_)`` descriptors of prepared (truncated) spectra."""
+    def _describe(self, spectra: list[SpectrumSummary | Spectrum]) -> np.ndarray:
+        """The ``(n_shapes, n_features_out_)`` descriptors of the summaries."""
 
     @abstractmethod
     def _feature_names(self) -> list[str]:
@@ -102,7 +161,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
 
         Returns
         -------
-        ndarray of shape (n_shapes, n_features_out_)
+        ndarray of shape (n_shapes, ``n_features_out_``)
         """
         return self._output(self._fit(X))
 
@@ -115,17 +174,23 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
 
         Returns
         -------
-        ndarray of shape (n_shapes, n_features_out_)
+        ndarray of shape (n_shapes, ``n_features_out_``)
         """
         check_is_fitted(self, "n_eigs_")
-        return self._output(self._prepared(self._as_spectra(X)))
+        items = self._items(X)
+        if _all_spectra(items):
+            return self._output(self._summaries(items))
+        estimator = self.spectrum_
+        if estimator is None:  # fitted on spectra: meshes get a fresh spectrum estimator
+            estimator = self._spectrum_estimator().fit(items)
+        return self._output(self._mesh_summaries(items, estimator))
 
     def get_feature_names_out(self, input_features=None):
         """Output feature names (``input_features`` is ignored: the inputs are shapes).
 
         Returns
         -------
-        ndarray of str objects, shape (n_features_out_,)
+        ndarray of str objects, shape (``n_features_out_``,)
         """
         check_is_fitted(self, "n_eigs_")
         return np.asarray(self._feature_names(), dtype=object)
@@ -137,27 +202,26 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         return tags
 
     # -- internals ------------------------------------------------------------------------
-    def _fit(self, X) -> list[Spectrum]:
+    def _fit(self, X) -> list:
         items = self._items(X)
-        if all(isinstance(item, Spectrum) for item in items):
+        if _all_spectra(items):
             self.spectrum_ = None
-            spectra = items
+            self._set_n_eigs(min(spectrum.n_eigs for spectrum in items))
+            summaries = self._summaries(items)
         else:
-            self.spectrum_ = self._spectrum_estimator()
-            spectra = self._mesh_spectra(items, self.spectrum_, fitting=True)
-        if self.n_eigs is None:
-            self.n_eigs_ = min(spectrum.n_eigs for spectrum in spectra)
-        else:
-            self.n_eigs_ = int(self.n_eigs)
+            self.spectrum_ = self._spectrum_estimator().fit(items)
+            summaries = self._mesh_summaries(items, self.spectrum_, fitting=True)
+        self._fit_spectra(summaries)
+        self.n_features_out_ = len(self._feature_names())
+        return summaries
+
+    def _set_n_eigs(self, available: int) -> None:
+        self.n_eigs_ = int(available if self.n_eigs is None else self.n_eigs)
         if self.n_eigs_ < self._min_eigs:
             raise ValueError(
                 f"{type(self).__name__} needs at least {self._min_eigs} eigenpairs, "
                 f"got n_eigs={self.n_eigs_}"
             )
-        spectra = self._prepared(spectra)
-        self._fit_spectra(spectra)
-        self.n_features_out_ = len(self._feature_names())
-        return spectra
 
     @staticmethod
     def _items(X) -> list:
@@ -183,15 +247,13 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
             ) from None
         if not items:
             raise ValueError("expected a non-empty list of spectra or meshes, got an empty one")
+        spectra_given = [i for i, item in enumerate(items) if isinstance(item, Spectrum)]
+        if spectra_given and len(spectra_given) < len(items):
+            raise ValueError(
+                f"X[{spectra_given[0]}]: the input mixes Spectrum objects and meshes; "
+                "pass a list of one kind"
+            )
         return items
-
-    def _as_spectra(self, X) -> list[Spectrum]:
-        items = self._items(X)
-        if all(isinstance(item, Spectrum) for item in items):
-            return items
-        if self.spectrum_ is None:  # fitted on spectra: meshes get a fresh spectrum estimator
-            return self._mesh_spectra(items, self._spectrum_estimator(), fitting=True)
-        return self._mesh_spectra(items, self.spectrum_, fitting=False)
 
     def _spectrum_estimator(self):
         if self.spectrum is None:
@@ -200,21 +262,27 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
             return LBOSpectrum()
         return clone(self.spectrum)
 
-    @staticmethod
-    def _mesh_spectra(items: list, estimator, *, fitting: bool) -> list[Spectrum]:
-        spectra_given = [i for i, item in enumerate(items) if isinstance(item, Spectrum)]
-        if spectra_given:
-            raise ValueError(
-                f"X[{spectra_given[0]}]: the input mixes Spectrum objects and meshes; "
-                "pass a list of one kind"
-            )
-        if fitting:
-            return list(estimator.fit_transform(items))
-        return list(estimator.transform(items))
+    def _mesh_summaries(self, items: list, estimator, *, fitting: bool = False) -> list:
+        """Summaries of the meshes ``items``, streamed when ``estimator`` has ``map_spectra``.
 
-    def _prepared(self, spectra: list[Spectrum]) -> list[Spectrum]:
-        """Truncate every spectrum to ``n_eigs_`` pairs (error if one has fewer)."""
-        return [self._prepare(s, position, self.n_eigs_) for position, s in enumerate(spectra)]
+        When ``fitting``, ``n_eigs_`` is set first: from ``n_eigs``, else from the
+        estimator's ``n_eigs`` (every spectrum it returns has that many pairs), else
+        from the smallest spectrum once all are computed.
+        """
+        known = self.n_eigs if self.n_eigs is not None else estimator.get_params().get("n_eigs")
+        if hasattr(estimator, "map_spectra") and (known is not None or not fitting):
+            if fitting:
+                self._set_n_eigs(known)
+            return estimator.map_spectra(items, partial(_summary_of, self, self.n_eigs_))
+        spectra = list(estimator.transform(items))
+        if fitting:
+            self._set_n_eigs(min(spectrum.n_eigs for spectrum in spectra))
+        return self._summaries(spectra)
+
+    def _summaries(self, spectra: list[Spectrum]) -> list:
+        """Prepare (truncate, check) and summarize every spectrum."""
+        return [self._summarize(self._prepare(spectrum, position, self.n_eigs_))
+                for position, spectrum in enumerate(spectra)]
 
     def _prepare(self, spectrum: Spectrum, position: int, n_eigs: int) -> Spectrum:
         """``spectrum`` truncated to ``n_eigs`` pairs, after checking it has enough of them;
@@ -239,6 +307,15 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
                 "values; check the spectrum (eigenvalues, vertex areas) of this mesh"
             )
         return features
+
+
+def _all_spectra(items: list) -> bool:
+    return isinstance(items[0], Spectrum)  # _items has rejected mixed lists
+
+
+def _summary_of(descriptor: SpectralDescriptor, n_eigs: int, spectrum: Spectrum):
+    """Prepare and summarize one spectrum: the task run in the worker that solved it."""
+    return descriptor._summarize(descriptor._prepare(spectrum, 0, n_eigs))
 
 
 def _check_spectrum(spectrum: Spectrum, position: int) -> None:

@@ -17,6 +17,7 @@ from sklearn.utils._param_validation import Interval
 
 from ._base import (
     SpectralDescriptor,
+    SpectrumSummary,
     area_weighted_squares,
     fixed_grid,
     population_eigenvalue_range,
@@ -78,10 +79,12 @@ class HKS(SpectralDescriptor):
     def _feature_names(self):
         return [f"hks_t{i}" for i in range(1, self.times_.shape[0] + 1)]
 
+    def _summarize(self, spectrum):
+        return SpectrumSummary.of(spectrum, weighted_squares=area_weighted_squares(spectrum))
+
     def _describe(self, spectra):
         return np.vstack([
-            np.exp(-np.outer(self.times_, s.eigenvalues)) @ area_weighted_squares(s)
-            for s in spectra
+            np.exp(-np.outer(self.times_, s.eigenvalues)) @ s.weighted_squares for s in spectra
         ])
 
 
@@ -116,6 +119,12 @@ class SIHKS(SpectralDescriptor):
     ----------
     taus_ : ndarray of shape (n_taus,)
     n_eigs_, n_features_out_, spectrum_
+
+    Notes
+    -----
+    Unlike the other global descriptors, SIHKS has no ``O(k)`` summary per shape
+    (the log acts per vertex, on a grid learned from the population), so a batch
+    of meshes holds all its spectra until ``transform`` returns.
     """
 
     _parameter_constraints: dict = {
@@ -159,6 +168,11 @@ class SIHKS(SpectralDescriptor):
 
     def _feature_names(self):
         return [f"sihks_f{f}" for f in range(self.n_frequencies)]
+
+    def _summarize(self, spectrum):
+        # The log makes the global SIHKS depend on every vertex and on the tau grid
+        # learned in fit: no O(k) summary exists, so SIHKS keeps the whole spectra.
+        return spectrum
 
     def _describe(self, spectra):
         return np.vstack([self._global(s) for s in spectra])

@@ -14,7 +14,7 @@ import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions
 
 from ..mesh import _edge_counts
-from ._base import SpectralDescriptor, shape_name
+from ._base import SpectralDescriptor, SpectrumSummary, shape_name
 
 __all__ = ["CShapeDNA", "ShapeDNA", "enclosed_volume"]
 
@@ -80,26 +80,31 @@ class ShapeDNA(SpectralDescriptor):
     def _feature_names(self):
         return [f"shapedna_{i}" for i in range(1, self.n_eigs_)]
 
-    def _describe(self, spectra):
-        return np.vstack([self._shape_dna(s, i) for i, s in enumerate(spectra)])
+    def _summarize(self, spectrum):
+        if self.normalization != "volume":
+            return SpectrumSummary.of(spectrum)
+        name = shape_name(spectrum, 0)
+        if spectrum.mesh is None:
+            raise ValueError(
+                f"{name}: normalization='volume' needs the mesh, but the spectrum has none"
+            )
+        mesh = spectrum.mesh
+        return SpectrumSummary.of(spectrum, volume=enclosed_volume(mesh.vertices, mesh.faces, name))
 
-    def _shape_dna(self, spectrum, position) -> np.ndarray:
-        values = spectrum.eigenvalues[1:] * self._normalizer(spectrum, position)
+    def _describe(self, spectra):
+        return np.vstack([self._shape_dna(s) for s in spectra])
+
+    def _shape_dna(self, summary) -> np.ndarray:
+        values = summary.eigenvalues[1:] * self._normalizer(summary)
         if self.reweight:
             values = values / np.arange(1, values.shape[0] + 1)
         return values
 
-    def _normalizer(self, spectrum, position) -> float:
+    def _normalizer(self, summary) -> float:
         if self.normalization == "area":
-            return spectrum.total_area
+            return summary.total_area
         if self.normalization == "volume":
-            name = shape_name(spectrum, position)
-            if spectrum.mesh is None:
-                raise ValueError(
-                    f"{name}: normalization='volume' needs the mesh, but the spectrum has none"
-                )
-            mesh = spectrum.mesh
-            return enclosed_volume(mesh.vertices, mesh.faces, name) ** (2.0 / 3.0)
+            return summary.volume ** (2.0 / 3.0)
         return 1.0
 
 
