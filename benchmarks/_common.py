@@ -129,7 +129,14 @@ def machine_info() -> dict:
                                             "architecture", "num_threads")}
             | {"library": Path(pool.get("filepath", "")).name}
             for pool in threadpool_info()]
-    return {"cpu": _cpu_model(), "logical_cpus": os.cpu_count(), "memory_gb": _memory_gb(),
+    try:
+        import psutil  # the bench extra; only for the physical core count
+
+        physical = psutil.cpu_count(logical=False)
+    except ImportError:
+        physical = None
+    return {"cpu": _cpu_model(), "logical_cpus": os.cpu_count(), "physical_cores": physical,
+            "memory_gb": _memory_gb(),
             "load_average": os.getloadavg(), "platform": platform.platform(),
             "versions": versions, "threadpools": blas, "git_commit": _git_commit(),
             "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
