@@ -238,8 +238,11 @@ def _insert_benchmarks_readme(app, docname, source):
         source[0] += "\nThe benchmark scripts live in `benchmarks/`; run each with `python`.\n"
         return
     text = _LINK.sub(_site_link, BENCHMARKS_README.read_text(encoding="utf-8"))
-    # the page keeps its own title; the README's headings move one level down
-    text = re.sub(r"^(#{1,5}) ", r"#\1 ", text, flags=re.MULTILINE)
+    # the page keeps its own title: a leading title of the README is dropped, and any
+    # further top-level heading moves one level down
+    text = re.sub(r"\A\s*# [^\n]*\n", "", text)
+    if re.search(r"^# ", text, flags=re.MULTILINE):
+        text = re.sub(r"^(#{1,5}) ", r"#\1 ", text, flags=re.MULTILINE)
     source[0] += ("\nFrom `benchmarks/README.md` (the scripts and their latest results; "
                   "rerun them with `python benchmarks/<script>.py`):\n\n" + text)
 
