@@ -144,12 +144,35 @@ def _backend_order(solver: str) -> list[str]:
 # --------------------------------------------------------------------------- verification
 
 
+#: Columns (eigenvectors) per block in the checks: temporaries stay at ``m * 16`` floats.
+_CHECK_BLOCK = 16
+
+
 def residual_norms(W, a, eigenvalues, eigenvectors) -> np.ndarray:
-    """Relative residuals ``||W phi - lambda A phi|| / ((1 + lambda) ||A phi||)``, shape (k,)."""
-    A_phi = a[:, None] * eigenvectors
-    R = W @ eigenvectors
-    R -= A_phi * eigenvalues[None, :]
-    return np.sqrt(_column_sq_norms(R) / _column_sq_norms(A_phi)) / (1.0 + np.abs(eigenvalues))
+    """Relative residuals ``||W phi - lambda A phi|| / ((1 + lambda) ||A phi||)``, shape (k,).
+
+    Parameters
+    ----------
+    W : scipy.sparse matrix of shape (m, m)
+        Stiffness matrix (symmetric positive semi-definite).
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvalues : ndarray of shape (k,)
+    eigenvectors : ndarray of shape (m, k)
+
+    Returns
+    -------
+    ndarray of shape (k,)
+        One relative residual per pair (Euclidean norms).
+    """
+    residuals = np.empty(eigenvalues.shape[0])
+    for start in range(0, eigenvalues.shape[0], _CHECK_BLOCK):
+        block = slice(start, start + _CHECK_BLOCK)
+        A_phi = a[:, None] * eigenvectors[:, block]
+        R = W @ eigenvectors[:, block]
+        R -= A_phi * eigenvalues[None, block]
+        residuals[block] = np.sqrt(_column_sq_norms(R) / _column_sq_norms(A_phi))
+    return residuals / (1.0 + np.abs(eigenvalues))
 
 
 def _column_sq_norms(X):
@@ -157,9 +180,31 @@ def _column_sq_norms(X):
 
 
 def a_orthonormality_error(a, eigenvectors) -> float:
-    """``max |Phi^T A Phi - I|``."""
-    gram = eigenvectors.T @ (a[:, None] * eigenvectors)
+    """``max |Phi^T A Phi - I|``: the loss of A-orthonormality of the columns of ``Phi``.
+
+    Parameters
+    ----------
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvectors : ndarray of shape (m, k)
+
+    Returns
+    -------
+    float
+        Largest absolute entry of the ``(k, k)`` matrix ``Phi^T A Phi - I``.
+    """
+    gram = _a_gram(a, eigenvectors)
     return float(np.abs(gram - np.eye(gram.shape[0])).max())
+
+
+def _a_gram(a, eigenvectors) -> np.ndarray:
+    """``Phi^T A Phi``, shape (k, k), accumulated over blocks of vertices."""
+    rows = max(1, (_CHECK_BLOCK * eigenvectors.shape[0]) // max(eigenvectors.shape[1], 1))
+    gram = np.zeros((eigenvectors.shape[1], eigenvectors.shape[1]))
+    for start in range(0, eigenvectors.shape[0], rows):
+        block = eigenvectors[start:start + rows]
+        gram += block.T @ (a[start:start + rows, None] * block)
+    return gram
 
 
 def verify_eigenpairs(W, a, eigenvalues, eigenvectors, residuals=None):
@@ -169,6 +214,24 @@ def verify_eigenpairs(W, a, eigenvalues, eigenvectors, residuals=None):
     ``||Phi^T A Phi - I||_max <= 1e-8``; non-finite values always fail.
     ``residuals`` already computed by :func:`residual_norms` for these very
     pairs may be passed in to save recomputing them.
+
+    Parameters
+    ----------
+    W : scipy.sparse matrix of shape (m, m)
+        Stiffness matrix (symmetric positive semi-definite).
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvalues : ndarray of shape (k,)
+    eigenvectors : ndarray of shape (m, k)
+    residuals : ndarray of shape (k,), optional
+
+    Returns
+    -------
+    residuals : ndarray of shape (k,)
+    orthonormality : float
+        :func:`a_orthonormality_error`.
+    ok : bool
+        Whether every check passed.
     """
     if residuals is None:
         residuals = residual_norms(W, a, eigenvalues, eigenvectors)
@@ -189,8 +252,24 @@ def rayleigh_ritz(W, a, eigenvectors) -> tuple[np.ndarray, np.ndarray]:
     ``Q = Phi R^{-1}``) and diagonalizes ``Q^T W Q``. It repairs the loss of
     A-orthonormality inside (near-)degenerate clusters and never increases the
     residuals of a subspace that contains the eigenvectors.
+
+    Parameters
+    ----------
+    W : scipy.sparse matrix of shape (m, m)
+        Stiffness matrix (symmetric positive semi-definite).
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvectors : ndarray of shape (m, k)
+        Basis of the subspace (full column rank in the A inner product).
+
+    Returns
+    -------
+    eigenvalues : ndarray of shape (k,)
+        Ritz values, ascending.
+    eigenvectors : ndarray of shape (m, k)
+        A-orthonormal Ritz vectors.
     """
-    gram = eigenvectors.T @ (a[:, None] * eigenvectors)
+    gram = _a_gram(a, eigenvectors)
     R = sla.cholesky((gram + gram.T) / 2.0)
     Q = sla.solve_triangular(R, eigenvectors.T, trans="T").T
     H = Q.T @ (W @ Q)
@@ -202,14 +281,23 @@ def fix_signs(eigenvectors: np.ndarray) -> np.ndarray:
     """Flip each column so that its entry of largest magnitude is positive.
 
     Ties (within a relative 1e-3) go to the lowest vertex index, so the choice
-    does not depend on round-off between symmetric vertices.
+    does not depend on round-off between symmetric vertices. Returns a new
+    array of the same shape (m, k).
     """
-    magnitude = np.abs(eigenvectors)
-    near_max = magnitude >= (1.0 - 1e-3) * magnitude.max(axis=0, keepdims=True)
-    pivot = np.argmax(near_max, axis=0)
-    signs = np.sign(eigenvectors[pivot, np.arange(eigenvectors.shape[1])])
-    signs[signs == 0] = 1.0
-    return eigenvectors * signs
+    return eigenvectors * _sign_flips(eigenvectors)
+
+
+def _sign_flips(eigenvectors: np.ndarray) -> np.ndarray:
+    """The (k,) signs of :func:`fix_signs`, computed a block of columns at a time."""
+    signs = np.ones(eigenvectors.shape[1])
+    for start in range(0, eigenvectors.shape[1], _CHECK_BLOCK):
+        columns = eigenvectors[:, start:start + _CHECK_BLOCK]
+        magnitude = np.abs(columns)
+        near_max = magnitude >= (1.0 - 1e-3) * magnitude.max(axis=0, keepdims=True)
+        pivot = np.argmax(near_max, axis=0)
+        block_signs = np.sign(columns[pivot, np.arange(columns.shape[1])])
+        signs[start:start + columns.shape[1]] = np.where(block_signs == 0, 1.0, block_signs)
+    return signs
 
 
 # --------------------------------------------------------------------------- eigen-iterations
@@ -507,10 +595,11 @@ def _run(method, W, a, k, factor, options):
 
 def _finish(W, a, values, vectors, residuals=None):
     """Sort ascending, re-orthonormalize if needed, verify."""
-    order = np.argsort(values)
-    values, vectors = values[order], vectors[:, order]
-    if residuals is not None:
-        residuals = residuals[order]
+    order = np.argsort(values, kind="stable")
+    if np.any(order != np.arange(order.shape[0])):  # a reordering copies the (m, k) vectors
+        values, vectors = values[order], vectors[:, order]
+        if residuals is not None:
+            residuals = residuals[order]
     residuals, orthonormality, ok = verify_eigenpairs(W, a, values, vectors, residuals)
     if not ok and np.all(np.isfinite(vectors)) and residuals.max() <= RESIDUAL_TOL * 1e-2:
         values, vectors = rayleigh_ritz(W, a, vectors)
@@ -591,5 +680,7 @@ def _result(W, a, values, vectors, method, name, failures):
 
 
 def _package(values, vectors, residuals, orthonormality, method):
-    return EigenResult(np.clip(values, 0.0, None), fix_signs(vectors), residuals,
-                       orthonormality, method)
+    """The result, signs fixed in place: ``vectors`` is the solver's own array."""
+    vectors *= _sign_flips(vectors)
+    vectors.flags.writeable = False  # owned and frozen: Spectrum takes it without a copy
+    return EigenResult(np.clip(values, 0.0, None), vectors, residuals, orthonormality, method)

@@ -41,6 +41,11 @@ ZERO_EIGENVALUE_TOL = 1e-6
 
 
 def _readonly(array) -> np.ndarray:
+    """A read-only float64 array that no one else can write: ``array`` itself if it
+    already is one (it owns its data and is frozen), else a frozen copy."""
+    if (isinstance(array, np.ndarray) and array.dtype == np.float64 and array.base is None
+            and not array.flags.writeable):
+        return array
     array = np.array(array, dtype=np.float64, copy=True)
     array.flags.writeable = False
     return array
@@ -81,6 +86,13 @@ class Spectrum:
                 f"{self.name}: inconsistent spectrum shapes: eigenvalues {self.eigenvalues.shape}, "
                 f"eigenvectors {self.eigenvectors.shape}, vertex_areas {self.vertex_areas.shape}"
             )
+
+    def __setstate__(self, state):
+        # unpickled arrays are fresh copies, ours alone: freeze them without copying again
+        for field in ("eigenvalues", "eigenvectors", "vertex_areas"):
+            state[field].flags.writeable = False
+        for field, value in state.items():
+            object.__setattr__(self, field, value)
 
     @property
     def n_eigs(self) -> int:

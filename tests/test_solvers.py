@@ -112,6 +112,34 @@ def test_verification_rejects_wrong_pairs(bumpy_operators):
     assert not solvers.verify_eigenpairs(W, a, values, nan)[2]
 
 
+def test_blockwise_checks_match_naive_formulas(bumpy_operators):
+    """The checks run over blocks of 16 columns / vertices; k = 40 crosses block edges."""
+    W, a = bumpy_operators
+    rng = np.random.default_rng(3)
+    vectors = rng.standard_normal((W.shape[0], 40))
+    values = np.abs(rng.standard_normal(40))
+    naive = (np.linalg.norm(W @ vectors - (a[:, None] * vectors) * values, axis=0)
+             / np.linalg.norm(a[:, None] * vectors, axis=0) / (1.0 + values))
+    np.testing.assert_allclose(solvers.residual_norms(W, a, values, vectors), naive, rtol=1e-12)
+    gram = vectors.T @ np.diag(a) @ vectors
+    assert solvers.a_orthonormality_error(a, vectors) == pytest.approx(
+        np.abs(gram - np.eye(40)).max(), rel=1e-12)
+    signs = np.sign(vectors[np.argmax(np.abs(vectors), axis=0), np.arange(40)])
+    np.testing.assert_array_equal(solvers.fix_signs(vectors), vectors * signs)
+
+
+def test_results_are_frozen_and_spectra_take_them_without_copying(bumpy_operators):
+    W, a = bumpy_operators
+    result = solvers.solve_eigenpairs(W, a, 10)
+    assert not result.eigenvectors.flags.writeable
+    from sklearn_gsgw.spectrum import Spectrum
+
+    spectrum = Spectrum(result.eigenvalues, result.eigenvectors, a)
+    assert spectrum.eigenvectors is result.eigenvectors
+    writable = result.eigenvectors.copy()
+    assert Spectrum(result.eigenvalues, writable, a).eigenvectors is not writable  # caller's
+
+
 def test_rayleigh_ritz_repairs_a_mixed_degenerate_cluster(sphere642):
     W, a = laplace_beltrami_operators(sphere642)
     result = solvers.solve_eigenpairs(W, a, 9)

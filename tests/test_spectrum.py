@@ -345,6 +345,11 @@ def test_spectrum_value_contract():
     assert short.eigenvectors.shape == (642, 4) and short.name == spec.name
     with pytest.raises(ValueError, match="cannot truncate"):
         spec.truncate(10)
+    unpickled = pickle.loads(pickle.dumps(spec))  # e.g. back from a dask worker
+    np.testing.assert_array_equal(unpickled.eigenvectors, spec.eigenvectors)
+    assert unpickled.name == spec.name and unpickled.mesh.n_vertices == 642
+    for field in ("eigenvalues", "eigenvectors", "vertex_areas"):
+        assert not getattr(unpickled, field).flags.writeable
 
 
 def test_compute_spectrum_is_warning_free(sphere642):
