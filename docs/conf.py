@@ -184,22 +184,32 @@ def _check_api_reference(app):
                 logger.warning("api.rst does not document %s.%s", module_name, name)
 
 
-def _own_methods(fullname: str) -> list[str]:
-    """Public methods of a class defined in sklearn_gsgw (scikit-learn's own are left out:
-    their docstrings link into scikit-learn's documentation), in definition order."""
+def _own_members(fullname: str, kind: str) -> list[str]:
+    """Public methods (``kind="methods"``) or properties of a class defined in sklearn_gsgw,
+    in definition order. scikit-learn's own methods are left out: their docstrings link
+    into scikit-learn's documentation."""
     cls = _resolve(fullname)
+    wanted = ((lambda m: isinstance(m, property)) if kind == "properties"
+              else (lambda m: inspect.isfunction(m) or isinstance(m, classmethod)))
     names = []
     for klass in reversed(cls.__mro__):
         if not klass.__module__.startswith("sklearn_gsgw"):
             continue
         for name, member in vars(klass).items():
-            if (not name.startswith("_") and name not in names
-                    and (inspect.isfunction(member) or isinstance(member, classmethod))):
+            if not name.startswith("_") and name not in names and wanted(member):
                 names.append(name)
     return names
 
 
-autosummary_context = {"own_methods": _own_methods}
+def _own_methods(fullname: str) -> list[str]:
+    return _own_members(fullname, "methods")
+
+
+def _own_properties(fullname: str) -> list[str]:
+    return _own_members(fullname, "properties")
+
+
+autosummary_context = {"own_methods": _own_methods, "own_properties": _own_properties}
 
 
 
