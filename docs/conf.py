@@ -119,6 +119,10 @@ html_theme_options = {
     "footer_end": [],
 }
 html_show_sourcelink = False
+# MathJax draws the formulas in the browser, from its CDN unless a local copy is named here
+# (to read the built pages offline). The build itself never touches the network.
+if os.environ.get("GSGW_DOCS_MATHJAX"):
+    mathjax_path = os.environ["GSGW_DOCS_MATHJAX"]
 html_static_path: list[str] = []
 
 # -- the API reference must list every public name -----------------------------------------
