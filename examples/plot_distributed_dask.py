@@ -70,9 +70,9 @@ def main(n_female=2, n_male=2, bones=("cap", "lun")):
             dask_spectra, dask_gsgw = spectra_and_gsgw(meshes)
 
     eigenvalue_gap = max(np.max(np.abs(a.eigenvalues - b.eigenvalues))
-                         for a, b in zip(serial_spectra, dask_spectra))
+                         for a, b in zip(serial_spectra, dask_spectra, strict=True))
     eigenvector_gap = max(np.max(np.abs(a.eigenvectors - b.eigenvectors))
-                          for a, b in zip(serial_spectra, dask_spectra))
+                          for a, b in zip(serial_spectra, dask_spectra, strict=True))
     relative_gap = np.max(np.abs(dask_gsgw - serial_gsgw) / np.abs(serial_gsgw))
     print(f"{len(meshes)} meshes, GSGW of shape {dask_gsgw.shape}")
     print(f"largest difference, Dask vs serial: eigenvalues {eigenvalue_gap:.1e}, "

@@ -27,7 +27,7 @@ lambda_max = 1.0                  # the scales follow each shape's own lambda_k
 x = np.linspace(0.0, lambda_max, 1000)
 
 fig, axes = plt.subplots(1, 3, figsize=(10, 3.2), sharey=True, layout="constrained")
-for ax, level in zip(axes, (1, 5, 15)):
+for ax, level in zip(axes, (1, 5, 15), strict=True):
     bank = filter_bank(x, lambda_max, level)
     low, high = frame_bounds(x, lambda_max, level)
     ax.plot(x, bank[0], color="k", lw=2, label="h")

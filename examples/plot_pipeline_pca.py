@@ -67,7 +67,7 @@ print("explained variance ratio:", np.round(pca.explained_variance_ratio_, 3))
 # clusters.
 
 fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
-for bone, colour in zip(["cap", "lun", "sca"], ["C0", "C1", "C2"]):
+for bone, colour in zip(["cap", "lun", "sca"], ["C0", "C1", "C2"], strict=True):
     for sex, face in (("M", colour), ("F", "none")):
         rows = ((table["bone"] == bone) & (table["sex"] == sex)).to_numpy()
         ax.scatter(scores[rows, 0], scores[rows, 1], s=40, edgecolors=colour,
