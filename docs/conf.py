@@ -14,7 +14,6 @@ import inspect
 import os
 import re
 import sys
-import warnings
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
@@ -262,7 +261,5 @@ def _insert_benchmarks_readme(app, docname, source):
 
 
 def setup(app):
-    # sphinx-gallery examples fit models on tiny cohorts; their warnings are expected
-    warnings.filterwarnings("ignore", message=".*MixedResolutionWarning.*")
     app.connect("builder-inited", _check_api_reference)
     app.connect("source-read", _insert_benchmarks_readme)

@@ -24,7 +24,7 @@ that the result equals the serial one. Install what it needs with
 
 import joblib
 import numpy as np
-from dask.distributed import Client, LocalCluster
+from dask.distributed import Client, LocalCluster, get_task_stream
 
 from sklearn_gsgw.datasets import make_carpal_cohort
 from sklearn_gsgw.descriptors import GSGWTransformer
@@ -53,6 +53,8 @@ def spectra_and_gsgw(meshes):
 #
 # ``dashboard_address=None`` starts no web dashboard; ``threads_per_worker=1`` makes each
 # worker run one task at a time, which is what an eigen-solve with one BLAS thread wants.
+# ``get_task_stream`` records where the tasks ran (joblib groups meshes into batches, so
+# there can be fewer tasks than meshes).
 
 
 def main(n_female=2, n_male=2, bones=("cap", "lun")):
@@ -66,8 +68,10 @@ def main(n_female=2, n_male=2, bones=("cap", "lun")):
             Client(cluster) as client:
         print(f"cluster: {len(client.scheduler_info()['workers'])} worker processes "
               f"at {cluster.scheduler_address}")
-        with joblib.parallel_config(backend="dask"):
+        with joblib.parallel_config(backend="dask"), get_task_stream(client) as tasks:
             dask_spectra, dask_gsgw = spectra_and_gsgw(meshes)
+        workers = {task["worker"] for task in tasks.data}
+        print(f"{len(tasks.data)} tasks ran on {len(workers)} workers")
 
     eigenvalue_gap = max(np.max(np.abs(a.eigenvalues - b.eigenvalues))
                          for a, b in zip(serial_spectra, dask_spectra, strict=True))
