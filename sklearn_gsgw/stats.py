@@ -342,7 +342,7 @@ class GroupShapeTest(BaseEstimator):
     group_counts_ : ndarray of shape (n_groups,)
     n_groups_ : int
     n_features_in_ : int
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (``n_features_in_``,)
         Only when X has string column names.
 
     Notes
@@ -615,7 +615,7 @@ def make_group_test_scorer(pvalue="manova", statistic=None, tie_break="manova"):
 
 
 def group_test_scoring(statistic=None, tie_break="manova"):
-    """Scorers for multi-metric ``GridSearchCV``: both p-values of every setting in cv_results_.
+    """Scorers for multi-metric ``GridSearchCV``: both p-values of every setting in ``cv_results_``.
 
     Returns
     -------

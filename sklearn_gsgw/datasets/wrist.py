@@ -181,7 +181,7 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
         Per-subject table joined onto the rows (see :func:`read_metadata`). When all
         subject IDs in the file names are digit strings of one width, metadata IDs are
         zero-padded to that width before comparing.
-    glob : str, default="**/*"
+    glob : str, default ``"**/*"``
         Which files under ``root`` are candidates (``Path.glob`` syntax).
     strict : bool, default=False
         If True, a candidate file whose name does not match ``pattern`` raises (all are

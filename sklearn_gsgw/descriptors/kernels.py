@@ -235,6 +235,14 @@ def frame_bounds(x, lambda_max: float, level: int, kernel="mexican_hat",
     ``G(x) = h(x)**2 + sum_{k=1}^{level} g(t_k x)**2`` (Hammond et al. 2011, Thm 5.6);
     the paper's kernel-bank figure draws ``G``, ``A`` and ``B``.
 
+    Parameters
+    ----------
+    x : array-like of shape (n,)
+        Sample of the spectrum axis, e.g. ``numpy.linspace(0, lambda_max, 1000)``.
+    lambda_max, level, lpfactor
+        As in :func:`gsgw_scales`.
+    kernel : str or Kernel, default="mexican_hat"
+
     Returns
     -------
     (float, float)
@@ -249,7 +257,12 @@ def gsgw_n_features(resolution: int) -> int:
 
 
 def gsgw_feature_names(resolution: int) -> list[str]:
-    """Feature names in signature order: ``gsgw_L{L}_t{i}`` (i = 1..L), then ``gsgw_L{L}_h``."""
+    """Feature names in signature order: ``gsgw_L{L}_t{i}`` (i = 1..L), then ``gsgw_L{L}_h``.
+
+    Returns
+    -------
+    list of str, of length ``p = (R + 1)(R + 2)/2 - 1``
+    """
     names = []
     for level in range(1, resolution + 1):
         names += [f"gsgw_L{level}_t{i}" for i in range(1, level + 1)]

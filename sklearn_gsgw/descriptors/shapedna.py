@@ -123,6 +123,7 @@ class CShapeDNA(SpectralDescriptor):
 
     The descriptor is invariant to rigid motions and uniform scaling. Step 2 is our
     reading of the paper's "line subtraction" (see docs/descriptors.md).
+    ``transform`` returns an ndarray of shape ``(n_shapes, n_frequencies)``.
 
     Parameters
     ----------

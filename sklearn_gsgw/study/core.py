@@ -262,11 +262,11 @@ class RankCappedPCA(ClassNamePrefixFeaturesOutMixin, TransformerMixin, BaseEstim
         ``min(n_components, numerical rank)``, at least 1.
     rank_ : int
     mean_ : ndarray of shape (n_features,)
-    components_ : ndarray of shape (n_components_, n_features)
-    singular_values_ : ndarray of shape (n_components_,)
-    scale_ : ndarray of shape (n_components_,)
+    components_ : ndarray of shape (``n_components_``, n_features)
+    singular_values_ : ndarray of shape (``n_components_``,)
+    scale_ : ndarray of shape (``n_components_``,)
     n_features_in_ : int
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (``n_features_in_``,)
         Only when X has string column names.
     """
 
@@ -298,7 +298,7 @@ class RankCappedPCA(ClassNamePrefixFeaturesOutMixin, TransformerMixin, BaseEstim
         return self
 
     def transform(self, X):
-        """PCA scores, ndarray of shape (n_samples, n_components_)."""
+        """PCA scores, ndarray of shape (n_samples, ``n_components_``)."""
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False)
         return (X - self.mean_) @ self.components_.T / self.scale_
