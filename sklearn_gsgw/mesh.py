@@ -14,7 +14,15 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["MeshProblem", "MeshReport", "TriMesh", "check_mesh", "repair_mesh", "validate_mesh"]
+__all__ = [
+    "MeshProblem",
+    "MeshReport",
+    "TriMesh",
+    "check_mesh",
+    "enclosed_volume",
+    "repair_mesh",
+    "validate_mesh",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -318,6 +326,38 @@ def _edge_counts(faces: np.ndarray, m: int):
     edges.sort(axis=1)
     keys = edges[:, 0] * np.int64(m) + edges[:, 1]
     return np.unique(keys, return_counts=True)
+
+
+def enclosed_volume(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh") -> float:
+    """Volume enclosed by a closed triangle mesh (divergence theorem).
+
+    ``V = |sum_f v0 . (v1 x v2)| / 6`` over the triangles ``f = (v0, v1, v2)``.
+
+    Parameters
+    ----------
+    vertices : ndarray of shape (m, 3)
+    faces : ndarray of shape (n, 3)
+    name : str, default="mesh"
+        Quoted in the error message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If the mesh is open: some edge does not belong to exactly two triangles.
+    """
+    _, counts = _edge_counts(faces, len(vertices))
+    n_open = int(np.count_nonzero(counts != 2))
+    if n_open:
+        raise ValueError(
+            f"{name}: the mesh is not closed ({n_open} edges not shared by exactly two "
+            "triangles), so it encloses no volume"
+        )
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    return float(abs(np.einsum("ij,ij->", v0, np.cross(v1, v2))) / 6.0)
 
 
 def _component_labels(faces: np.ndarray, m: int):

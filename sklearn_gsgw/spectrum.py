@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from numbers import Integral
 
@@ -25,10 +25,16 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 
 from ._cache import cached, mesh_digest
 from ._parallel import parallel_map
-from .mesh import TriMesh
+from .mesh import TriMesh, enclosed_volume
 from .solvers import SOLVERS, solve_eigenpairs
 
-__all__ = ["Spectrum", "LBOSpectrum", "compute_spectrum", "laplace_beltrami_operators"]
+__all__ = [
+    "Spectrum",
+    "SpectrumSummary",
+    "LBOSpectrum",
+    "compute_spectrum",
+    "laplace_beltrami_operators",
+]
 
 MASS_TYPES = {
     "voronoi": igl.MASSMATRIX_TYPE_VORONOI,
@@ -49,6 +55,15 @@ def _readonly(array) -> np.ndarray:
     array = np.array(array, dtype=np.float64, copy=True)
     array.flags.writeable = False
     return array
+
+
+def _set_frozen_state(obj, state: dict) -> None:
+    """Unpickle a frozen container: its arrays are fresh copies, ours alone, so they are
+    frozen in place rather than copied again."""
+    for field, value in state.items():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+        object.__setattr__(obj, field, value)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -88,11 +103,7 @@ class Spectrum:
             )
 
     def __setstate__(self, state):
-        # unpickled arrays are fresh copies, ours alone: freeze them without copying again
-        for field in ("eigenvalues", "eigenvectors", "vertex_areas"):
-            state[field].flags.writeable = False
-        for field, value in state.items():
-            object.__setattr__(self, field, value)
+        _set_frozen_state(self, state)
 
     @property
     def n_eigs(self) -> int:
@@ -121,8 +132,127 @@ class Spectrum:
         return Spectrum(self.eigenvalues[:k], self.eigenvectors[:, :k], self.vertex_areas,
                         self.name, self.mesh)
 
+    def summarize(self, *, volume: bool = False) -> SpectrumSummary:
+        """The ``O(k)`` numbers of this spectrum that the global descriptors use.
+
+        Parameters
+        ----------
+        volume : bool, default=False
+            Also compute the volume enclosed by :attr:`mesh` (needs a closed mesh).
+
+        Returns
+        -------
+        SpectrumSummary
+            With ``area_moments = sum_j a_j phi_l(j)**2`` and
+            ``cubed_area_moments = sum_j a_j**3 phi_l(j)**2``, each of shape (k,).
+        """
+        phi = self.eigenvectors
+        a = self.vertex_areas
+        enclosed = None
+        if volume:
+            if self.mesh is None:
+                raise ValueError(f"{self.name}: the volume needs the mesh, but the spectrum "
+                                 "has none")
+            enclosed = enclosed_volume(self.mesh.vertices, self.mesh.faces, self.name)
+        return SpectrumSummary(
+            eigenvalues=self.eigenvalues,
+            area_moments=np.einsum("j,jl,jl->l", a, phi, phi),  # O(mk), no m x k temporary
+            cubed_area_moments=np.einsum("j,jl,jl->l", a**3, phi, phi),
+            total_area=self.total_area,
+            n_vertices=self.n_vertices,
+            name=self.name,
+            volume=enclosed,
+        )
+
     def __repr__(self) -> str:
         return f"Spectrum(name={self.name!r}, n_eigs={self.n_eigs}, n_vertices={self.n_vertices})"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SpectrumSummary:
+    """What the global descriptors need of one spectrum: ``O(k)`` numbers, no eigenvectors.
+
+    Every global descriptor but SIHKS is a function of the eigenvalues, the area, the
+    vertex count and two moments of each eigenvector:
+
+    - ``area_moments[l] = sum_j a_j phi_l(j)**2`` (``= 1`` for A-orthonormal ``phi``;
+      HKS, WKS use ``area_moments / A``),
+    - ``cubed_area_moments[l] = sum_j a_j**3 phi_l(j)**2`` (GSGW: ``c_l = sum_j a_j w_j
+      phi_l(j)**2`` is this for ``w_j = a_j**2``, and this divided by ``(A/m)**2`` for
+      the normalized weights ``(a_j / mean(a))**2``).
+
+    Descriptors accept lists of summaries wherever they accept spectra, so a batch of
+    ``N`` meshes can be kept, searched over and re-described in ``O(N k)`` memory:
+    ``LBOSpectrum().map_spectra(meshes, Spectrum.summarize)``.
+
+    Parameters
+    ----------
+    eigenvalues : ndarray of shape (k,)
+    area_moments : ndarray of shape (k,)
+    cubed_area_moments : ndarray of shape (k,)
+    total_area : float
+        ``A = sum_j a_j``.
+    n_vertices : int
+        ``m``.
+    name : str
+    volume : float or None, default=None
+        Enclosed volume, when it was asked for (Shape-DNA's volume normalization).
+    """
+
+    eigenvalues: np.ndarray
+    area_moments: np.ndarray
+    cubed_area_moments: np.ndarray
+    total_area: float
+    n_vertices: int
+    name: str = "mesh"
+    volume: float | None = None
+
+    def __post_init__(self):
+        for field in ("eigenvalues", "area_moments", "cubed_area_moments"):
+            object.__setattr__(self, field, _readonly(getattr(self, field)))
+        k = self.eigenvalues.shape[0]
+        if not (self.eigenvalues.ndim == 1 and self.area_moments.shape == (k,)
+                and self.cubed_area_moments.shape == (k,)):
+            raise ValueError(
+                f"{self.name}: inconsistent summary shapes: eigenvalues {self.eigenvalues.shape}"
+                f", moments {self.area_moments.shape} and {self.cubed_area_moments.shape}"
+            )
+
+    def __setstate__(self, state):
+        _set_frozen_state(self, state)
+
+    @property
+    def n_eigs(self) -> int:
+        """Number of eigenvalues k."""
+        return int(self.eigenvalues.shape[0])
+
+    def truncate(self, k: int) -> SpectrumSummary:
+        """The summary of the first ``k`` eigenpairs (``1 <= k <= n_eigs``)."""
+        if int(k) != k or not 1 <= k <= self.n_eigs:
+            raise ValueError(
+                f"{self.name}: cannot truncate a summary of {self.n_eigs} eigenpairs to {k!r}"
+            )
+        if k == self.n_eigs:
+            return self
+        return replace(self, eigenvalues=self.eigenvalues[:k],
+                       area_moments=self.area_moments[:k],
+                       cubed_area_moments=self.cubed_area_moments[:k])
+
+    def unit_area(self) -> SpectrumSummary:
+        """The summary of the same surface scaled to unit area (no new eigen-solve).
+
+        Scaling by ``s = A**-1/2`` maps ``lambda -> A lambda``, ``a -> a / A`` and
+        ``phi -> sqrt(A) phi``, so ``area_moments`` stay and ``cubed_area_moments``
+        become ``cubed_area_moments / A**2``; the volume becomes ``V / A**1.5``.
+        """
+        area = self.total_area
+        return replace(self, eigenvalues=self.eigenvalues * area,
+                       cubed_area_moments=self.cubed_area_moments / area**2, total_area=1.0,
+                       volume=None if self.volume is None else self.volume / area**1.5)
+
+    def __repr__(self) -> str:
+        return (f"SpectrumSummary(name={self.name!r}, n_eigs={self.n_eigs}, "
+                f"n_vertices={self.n_vertices})")
 
 
 def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacian: str = "cotan"):

@@ -22,8 +22,7 @@ from sklearn_gsgw.descriptors import (
     ShapeDNA,
 )
 from sklearn_gsgw.descriptors import heat as heat_module
-from sklearn_gsgw.descriptors.shapedna import enclosed_volume
-from sklearn_gsgw.mesh import TriMesh
+from sklearn_gsgw.mesh import TriMesh, enclosed_volume
 from sklearn_gsgw.spectrum import LBOSpectrum, Spectrum, compute_spectrum
 
 N_EIGS = 31
@@ -132,12 +131,33 @@ def test_meshes_stream_one_spectrum_at_a_time(cls):
     np.testing.assert_allclose(X_again, X, rtol=1e-12)
 
 
-def test_summaries_hold_k_numbers_per_shape(sphere):
-    summaries = GSGWTransformer()._fit([sphere, sphere])
-    for summary in summaries:
-        assert not hasattr(summary, "eigenvectors") and not hasattr(summary, "vertex_areas")
-        assert summary.eigenvalues.shape == summary.weighted_squares.shape == (N_EIGS,)
-        assert summary.total_area == sphere.total_area and summary.n_vertices == 642
+@pytest.mark.filterwarnings("ignore::sklearn_gsgw.descriptors.MixedResolutionWarning")
+@pytest.mark.parametrize("cls", [c for c in ALL if c is not SIHKS])
+def test_summaries_in_place_of_spectra(cls, sphere, ellipsoid):
+    """A list of SpectrumSummary gives the descriptors of the spectra, truncation included."""
+    spectra = [sphere, ellipsoid, scaled(ellipsoid, 1.7)]
+    summaries = [s.summarize() for s in spectra]
+    for n_eigs in (None, 12):
+        small = {**SMALL.get(cls, {}), "n_eigs": n_eigs}
+        expected = cls(**small).fit_transform(spectra)
+        np.testing.assert_allclose(cls(**small).fit_transform(summaries), expected,
+                                   rtol=1e-12, atol=0)
+        fitted = cls(**small).fit(summaries)
+        np.testing.assert_allclose(fitted.transform(spectra), expected, rtol=1e-12, atol=0)
+
+
+def test_sihks_refuses_summaries_naming_the_shape(sphere):
+    with pytest.raises(ValueError, match="icosphere3: SIHKS needs the eigenvectors"):
+        SIHKS().fit([sphere.summarize()])
+
+
+def test_shapedna_volume_from_summaries(sphere):
+    expected = ShapeDNA(normalization="volume").fit_transform([sphere])
+    with_volume = [sphere.summarize(volume=True)]
+    np.testing.assert_allclose(ShapeDNA(normalization="volume").fit_transform(with_volume),
+                               expected, rtol=1e-14)
+    with pytest.raises(ValueError, match="icosphere3: normalization='volume' needs the enclosed"):
+        ShapeDNA(normalization="volume").fit([sphere.summarize()])
 
 
 def test_fewer_eigenpairs_than_n_eigs_names_the_mesh(sphere):
@@ -169,17 +189,6 @@ def test_gps_values_and_defaults(sphere):
 
 
 # -- Shape-DNA ----------------------------------------------------------------------------------
-def test_enclosed_volume():
-    cube_vertices = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
-    cube_faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                           [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-    assert enclosed_volume(cube_vertices * 2, cube_faces) == pytest.approx(8.0, rel=1e-14)
-    sphere = make_icosphere(5)
-    assert enclosed_volume(sphere.vertices, sphere.faces) == pytest.approx(4 * np.pi / 3, rel=2e-3)
-    with pytest.raises(ValueError, match="half.off: the mesh is not closed"):
-        enclosed_volume(sphere.vertices, sphere.faces[::2], "half.off")
-
-
 def test_shapedna_normalizations(sphere):
     lam, A = sphere.eigenvalues, sphere.total_area
     V = enclosed_volume(sphere.mesh.vertices, sphere.mesh.faces)

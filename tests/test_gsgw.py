@@ -229,7 +229,7 @@ def test_bad_input_raises(sphere4):
         GSGWTransformer().fit([])
     with pytest.raises(ValueError, match=r"got a table; pass one column"):
         GSGWTransformer().fit(pd.DataFrame({"mesh": [sphere4]}))
-    with pytest.raises(ValueError, match="mixes Spectrum objects and meshes"):
+    with pytest.raises(ValueError, match=r"mixes spectra \(or their summaries\) and meshes"):
         GSGWTransformer().fit([sphere4, make_icosphere(1)])
     flat = Spectrum(np.zeros(3), sphere4.eigenvectors[:, :3], sphere4.vertex_areas, "flat.vtk")
     with pytest.raises(ValueError, match="flat.vtk: lambda_max"):

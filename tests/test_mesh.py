@@ -11,7 +11,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sklearn_gsgw.datasets import make_icosphere, make_sphere
-from sklearn_gsgw.mesh import MeshReport, TriMesh, check_mesh, repair_mesh, validate_mesh
+from sklearn_gsgw.mesh import (
+    MeshReport,
+    TriMesh,
+    check_mesh,
+    enclosed_volume,
+    repair_mesh,
+    validate_mesh,
+)
 
 SPHERE = make_icosphere(2)  # 162 vertices, 320 triangles
 M, N = SPHERE.n_vertices, SPHERE.n_faces
@@ -368,3 +375,14 @@ def test_duplicated_vertices_are_counted_and_merged_back(data):
     np.testing.assert_array_equal(repaired.vertices[repaired.faces], mesh.vertices[mesh.faces])
     np.testing.assert_array_equal(repaired.vertices, BASE.vertices)
     np.testing.assert_array_equal(repaired.faces, BASE.faces)
+
+
+def test_enclosed_volume():
+    cube_vertices = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    cube_faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                           [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    assert enclosed_volume(cube_vertices * 2, cube_faces) == pytest.approx(8.0, rel=1e-14)
+    sphere = make_icosphere(5)
+    assert enclosed_volume(sphere.vertices, sphere.faces) == pytest.approx(4 * np.pi / 3, rel=2e-3)
+    with pytest.raises(ValueError, match="half.off: the mesh is not closed"):
+        enclosed_volume(sphere.vertices, sphere.faces[::2], "half.off")

@@ -352,6 +352,39 @@ def test_spectrum_value_contract():
         assert not getattr(unpickled, field).flags.writeable
 
 
+def test_summary_holds_the_moments_of_the_eigenvectors():
+    spec = compute_spectrum(bumpy_sphere(3), 12)
+    summary = spec.summarize()
+    a, phi = spec.vertex_areas, spec.eigenvectors
+    np.testing.assert_allclose(summary.area_moments, np.ones(12), rtol=1e-10)  # A-orthonormal
+    np.testing.assert_allclose(summary.cubed_area_moments, (a**3) @ phi**2, rtol=1e-12)
+    assert (summary.total_area, summary.n_vertices, summary.name) == (
+        spec.total_area, spec.n_vertices, spec.name)
+    assert summary.volume is None
+    short = summary.truncate(5)
+    np.testing.assert_array_equal(short.cubed_area_moments, summary.cubed_area_moments[:5])
+    assert short.n_eigs == 5 and summary.truncate(12) is summary
+    with pytest.raises(ValueError, match="cannot truncate a summary"):
+        summary.truncate(13)
+    unpickled = pickle.loads(pickle.dumps(summary))
+    np.testing.assert_array_equal(unpickled.eigenvalues, summary.eigenvalues)
+    assert not unpickled.area_moments.flags.writeable
+
+
+def test_summary_of_the_unit_area_surface():
+    """unit_area() equals the summary of the exactly rescaled spectrum (no new solve)."""
+    spec = compute_spectrum(bumpy_sphere(3), 10)
+    area = spec.total_area
+    mesh = spec.mesh.with_vertices(spec.mesh.vertices / np.sqrt(area))
+    unit = Spectrum(spec.eigenvalues * area, spec.eigenvectors * np.sqrt(area),
+                    spec.vertex_areas / area, spec.name, mesh).summarize(volume=True)
+    got = spec.summarize(volume=True).unit_area()
+    for field in ("eigenvalues", "area_moments", "cubed_area_moments"):
+        np.testing.assert_allclose(getattr(got, field), getattr(unit, field), rtol=1e-12)
+    assert got.total_area == 1.0 and unit.total_area == pytest.approx(1.0, rel=1e-14)
+    assert got.volume == pytest.approx(unit.volume, rel=1e-12)
+
+
 def test_compute_spectrum_is_warning_free(sphere642):
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -155,14 +155,31 @@ def test_features_come_from_the_one_spectrum_per_mesh(small_table, small_result)
     assert r.meta.columns.tolist() == [c for c in small_table.columns if c != "mesh"]
 
 
+def test_the_study_keeps_summaries_and_one_full_example(small_table, small_result):
+    r = small_result
+    assert all(isinstance(s, spectrum_module.SpectrumSummary) for s in r.spectra)
+    row = r.meta.query("side == 'R' and bone == 'ham'").sort_values("subject").index[0]
+    assert r.example_row == row
+    example = r.example_spectrum
+    assert isinstance(example, spectrum_module.Spectrum) and example.mesh is not None
+    np.testing.assert_allclose(example.eigenvalues, r.spectra[row].eigenvalues, rtol=1e-12)
+    # the unit-area column, computed from the summaries, is that of the rescaled spectrum
+    expected = GSGWTransformer(resolution=15).fit_transform([unit_area_spectrum(example)])
+    np.testing.assert_allclose(r.features["gsgw_unit_area"][row], expected[0], rtol=1e-10)
+    with_sihks = run_study(small_table, **{**SMALL_RUN, "descriptors": ("gsgw", "sihks"),
+                                           "sensitivity": None})
+    assert all(isinstance(s, spectrum_module.Spectrum) for s in with_sihks.spectra)
+    assert with_sihks.example_row == 0 and with_sihks.example_spectrum is with_sihks.spectra[0]
+
+
 def test_the_study_and_its_grid_solve_each_mesh_once(small_table, monkeypatch):
     counter = SolveCounter(monkeypatch)
     result = run_study(small_table, **SMALL_RUN)
-    assert counter.calls == len(small_table)
-    # the grid alone, on spectra without meshes, needs no solve at all
+    # each mesh once, streamed to its summary, and the example mesh once more in full
+    assert counter.calls == len(small_table) + 1
+    # the grid alone, on the study's summaries (no meshes, no eigenvectors), needs no solve
     rows = result.meta.query("side == 'R' and bone == 'ham'").index
-    bare = [spectrum_module.Spectrum(s.eigenvalues, s.eigenvectors, s.vertex_areas, s.name)
-            for s in (result.spectra[i] for i in rows)]
+    bare = [result.spectra[i] for i in rows]
     counter.calls = 0
     table, cv, sizes = sensitivity_grid(bare, result.meta.loc[rows, "sex"],
                                         resolutions=(5, 15), n_eigs=(11, 31))

@@ -13,7 +13,7 @@ The wavelet kernels and the filter-bank helpers live in :mod:`.kernels`.
 """
 
 from . import kernels
-from ._base import SpectralDescriptor, SpectrumSummary
+from ._base import SpectralDescriptor
 from .gps import GPSEmbedding
 from .gsgw import RESOLUTION_WARNING_FACTOR, GSGWTransformer, MixedResolutionWarning
 from .heat import HKS, SIHKS
@@ -30,7 +30,6 @@ __all__ = [
     "SIHKS",
     "ShapeDNA",
     "SpectralDescriptor",
-    "SpectrumSummary",
     "WKS",
     "kernels",
 ]

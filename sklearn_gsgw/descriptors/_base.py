@@ -1,26 +1,25 @@
 """The shared base of every spectral descriptor: input handling, truncation, validation, output.
 
 A descriptor turns a list of shapes into an ``(n_shapes, p)`` feature matrix. The
-shapes are either :class:`~sklearn_gsgw.spectrum.Spectrum` objects (computed once,
-reused across a whole grid search) or meshes, which are first turned into spectra by
-the descriptor's ``spectrum`` estimator (an :class:`~sklearn_gsgw.spectrum.LBOSpectrum`).
-Subclasses say what they keep of one spectrum (:meth:`_summarize`, by default a
-:class:`SpectrumSummary` of ``O(k)`` numbers), what to learn from the training
-summaries (:meth:`_fit_spectra`), how to describe them (:meth:`_describe`) and how
-the features are named (:meth:`_feature_names`).
+shapes are :class:`~sklearn_gsgw.spectrum.Spectrum` objects (computed once, reused
+across a whole grid search), their :class:`~sklearn_gsgw.spectrum.SpectrumSummary`
+(``O(k)`` numbers each), or meshes, which are first turned into spectra by the
+descriptor's ``spectrum`` estimator (an :class:`~sklearn_gsgw.spectrum.LBOSpectrum`).
+Every input is reduced to what the descriptor keeps of it (:meth:`_summarize`: the
+summary, for all descriptors but SIHKS); subclasses say what to learn from the
+training summaries (:meth:`_fit_spectra`), how to describe them (:meth:`_describe`)
+and how the features are named (:meth:`_feature_names`).
 
 Memory: given meshes, a descriptor streams them through
 :meth:`LBOSpectrum.map_spectra <sklearn_gsgw.spectrum.LBOSpectrum.map_spectra>`:
 each worker solves one mesh, reduces its spectrum to the summary and drops the
 eigenvectors, so a batch of ``N`` meshes holds ``N`` summaries (``O(N k)`` numbers)
-plus ``n_jobs`` spectra in flight, never ``N`` eigenvector matrices. Given a list of
-``Spectrum`` objects, the caller holds them anyway.
+plus ``n_jobs`` spectra in flight, never ``N`` eigenvector matrices.
 """
 
 from __future__ import annotations
 
 from abc import ABCMeta, abstractmethod
-from dataclasses import dataclass
 from functools import partial
 from numbers import Integral
 
@@ -29,55 +28,15 @@ from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ..spectrum import Spectrum
+from ..spectrum import Spectrum, SpectrumSummary
 
-__all__ = ["SpectralDescriptor", "SpectrumSummary", "shape_name"]
+__all__ = ["SpectralDescriptor", "shape_name"]
 
 
 def shape_name(spectrum: Spectrum, position: int) -> str:
     """Name to quote for the ``position``-th input: its own name, or ``"X[i]"`` if it has none."""
     name = getattr(spectrum, "name", None)
     return name if name and name != "mesh" else f"X[{position}]"
-
-
-@dataclass(frozen=True, eq=False)
-class SpectrumSummary:
-    """What a global descriptor keeps of one spectrum: ``O(k)`` numbers, no eigenvectors.
-
-    Parameters
-    ----------
-    eigenvalues : ndarray of shape (k,)
-        The (truncated) eigenvalues ``lambda_1 <= ... <= lambda_k``.
-    total_area : float
-        Surface area ``A = sum_j a_j``.
-    n_vertices : int
-        Number of vertices ``m``.
-    name : str
-        The shape's name, quoted in error messages.
-    weighted_squares : ndarray of shape (k,) or None, default=None
-        The descriptor's eigenvector moments ``sum_j w_j phi_l(j)**2`` for its own
-        vertex weights ``w`` (GSGW: ``a_j w_j``; HKS, WKS: ``a_j / A``).
-    volume : float or None, default=None
-        Enclosed volume, when the descriptor needs it (Shape-DNA).
-    """
-
-    eigenvalues: np.ndarray
-    total_area: float
-    n_vertices: int
-    name: str
-    weighted_squares: np.ndarray | None = None
-    volume: float | None = None
-
-    @property
-    def n_eigs(self) -> int:
-        """Number of eigenvalues k."""
-        return int(self.eigenvalues.shape[0])
-
-    @classmethod
-    def of(cls, spectrum: Spectrum, weighted_squares=None, volume=None) -> SpectrumSummary:
-        """The summary of ``spectrum`` carrying the given moments."""
-        return cls(spectrum.eigenvalues, spectrum.total_area, spectrum.n_vertices,
-                   spectrum.name, weighted_squares, volume)
 
 
 class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
@@ -118,13 +77,16 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
 
     # -- subclass hooks ---------------------------------------------------------------
     def _summarize(self, spectrum: Spectrum) -> SpectrumSummary | Spectrum:
-        """What is kept of one prepared (truncated, checked) spectrum.
+        """What is kept of one prepared (truncated, checked) spectrum: its summary.
 
         It may depend on the parameters but not on anything learned in ``fit``: in
         ``fit_transform`` on meshes, the summaries are made before ``fit`` ends.
-        The default keeps the eigenvalues, area and size only.
         """
-        return SpectrumSummary.of(spectrum)
+        return spectrum.summarize()
+
+    def _from_summary(self, summary: SpectrumSummary, position: int) -> SpectrumSummary:
+        """A summary given as input, for descriptors that can work from one."""
+        return summary
 
     def _fit_spectra(self, spectra: list[SpectrumSummary | Spectrum]) -> None:
         """Learn population-level parameters (grids, sizes) from the training summaries."""
@@ -144,7 +106,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
 
         Parameters
         ----------
-        X : list of Spectrum, or list of meshes
+        X : list of Spectrum, list of SpectrumSummary, or list of meshes
             Meshes are anything :func:`sklearn_gsgw.io.as_mesh` accepts.
         y : ignored
 
@@ -170,7 +132,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
 
         Parameters
         ----------
-        X : list of Spectrum, or list of meshes
+        X : list of Spectrum, list of SpectrumSummary, or list of meshes
 
         Returns
         -------
@@ -230,7 +192,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
                 "expected a list of spectra or meshes, got a table; pass one column, "
                 "e.g. table['mesh'].tolist()"
             )
-        if isinstance(X, (Spectrum, str, bytes, dict)) or hasattr(X, "vertices"):
+        if isinstance(X, (Spectrum, SpectrumSummary, str, bytes, dict)) or hasattr(X, "vertices"):
             raise ValueError(
                 f"expected a list of spectra or meshes, got a single {type(X).__name__}; "
                 "wrap it in a list"
@@ -247,11 +209,11 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
             ) from None
         if not items:
             raise ValueError("expected a non-empty list of spectra or meshes, got an empty one")
-        spectra_given = [i for i, item in enumerate(items) if isinstance(item, Spectrum)]
+        spectra_given = [i for i, item in enumerate(items) if isinstance(item, _SPECTRA)]
         if spectra_given and len(spectra_given) < len(items):
             raise ValueError(
-                f"X[{spectra_given[0]}]: the input mixes Spectrum objects and meshes; "
-                "pass a list of one kind"
+                f"X[{spectra_given[0]}]: the input mixes spectra (or their summaries) and "
+                "meshes; pass a list of one kind"
             )
         return items
 
@@ -279,14 +241,17 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
             self._set_n_eigs(min(spectrum.n_eigs for spectrum in spectra))
         return self._summaries(spectra)
 
-    def _summaries(self, spectra: list[Spectrum]) -> list:
-        """Prepare (truncate, check) and summarize every spectrum."""
-        return [self._summarize(self._prepare(spectrum, position, self.n_eigs_))
-                for position, spectrum in enumerate(spectra)]
+    def _summaries(self, items: list) -> list:
+        """Prepare (truncate, check) and summarize every spectrum or given summary."""
+        return [self._summarize(self._prepare(item, position, self.n_eigs_))
+                if isinstance(item, Spectrum)
+                else self._from_summary(self._prepare(item, position, self.n_eigs_), position)
+                for position, item in enumerate(items)]
 
-    def _prepare(self, spectrum: Spectrum, position: int, n_eigs: int) -> Spectrum:
-        """``spectrum`` truncated to ``n_eigs`` pairs, after checking it has enough of them;
-        then its eigenvalues must be finite and ascending, its vertex areas finite and > 0."""
+    def _prepare(self, spectrum, position: int, n_eigs: int):
+        """``spectrum`` (or summary) truncated to ``n_eigs`` pairs, after checking it has
+        enough of them; then its eigenvalues must be finite and ascending, its vertex
+        areas (or total area) finite and > 0."""
         if spectrum.n_eigs < n_eigs:
             raise ValueError(
                 f"{shape_name(spectrum, position)}: the spectrum has {spectrum.n_eigs} "
@@ -309,8 +274,11 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         return features
 
 
+_SPECTRA = (Spectrum, SpectrumSummary)
+
+
 def _all_spectra(items: list) -> bool:
-    return isinstance(items[0], Spectrum)  # _items has rejected mixed lists
+    return isinstance(items[0], _SPECTRA)  # _items has rejected mixed lists
 
 
 def _summary_of(descriptor: SpectralDescriptor, n_eigs: int, spectrum: Spectrum):
@@ -322,10 +290,13 @@ def _check_spectrum(spectrum: Spectrum, position: int) -> None:
     # O(m + k) checks; non-finite eigenvectors are caught by the output guard of _output.
     # Every descriptor reads lambda_2 and lambda_max = lambda_k by position, hence the order.
     name = shape_name(spectrum, position)
-    for field in ("eigenvalues", "vertex_areas"):
-        if not np.isfinite(getattr(spectrum, field)).all():
-            raise ValueError(f"{name}: the spectrum has non-finite {field}")
-    if not (spectrum.vertex_areas > 0).all():
+    areas = (spectrum.vertex_areas if isinstance(spectrum, Spectrum)
+             else np.asarray([spectrum.total_area]))
+    if not np.isfinite(spectrum.eigenvalues).all():
+        raise ValueError(f"{name}: the spectrum has non-finite eigenvalues")
+    if not np.isfinite(areas).all():
+        raise ValueError(f"{name}: the spectrum has non-finite vertex_areas")
+    if not (areas > 0).all():
         raise ValueError(f"{name}: some vertex areas are not positive")
     if np.any(np.diff(spectrum.eigenvalues) < 0):
         raise ValueError(f"{name}: the eigenvalues are not in ascending order")
@@ -371,14 +342,3 @@ def population_eigenvalue_range(spectra: list[Spectrum], who: str) -> tuple[floa
     lambda_2 = float(np.median([s.eigenvalues[1] for s in spectra]))
     lambda_max = float(np.median([s.eigenvalues[-1] for s in spectra]))
     return lambda_2, lambda_max
-
-
-def area_weighted_squares(spectrum: Spectrum) -> np.ndarray:
-    """``c'_l = sum_j a_j phi_l(j)**2 / A``, shape (k,).
-
-    The area-weighted mean over the vertices of a per-vertex signature
-    ``sum_l f(lambda_l) phi_l(j)**2`` is ``sum_l f(lambda_l) c'_l``. For
-    A-orthonormal eigenvectors ``c'_l = 1 / A`` exactly; it is computed from the
-    eigenvectors so that it equals the per-vertex mean to round-off.
-    """
-    return spectrum.vertex_areas @ np.square(spectrum.eigenvectors) / spectrum.total_area

@@ -23,7 +23,7 @@ import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions
 
 from ..spectrum import Spectrum
-from ._base import SpectralDescriptor, SpectrumSummary, shape_name
+from ._base import SpectralDescriptor, shape_name
 from .kernels import KERNELS, Kernel, gsgw_feature_names, gsgw_kernel_matrix
 
 __all__ = ["GSGWTransformer", "MixedResolutionWarning", "RESOLUTION_WARNING_FACTOR"]
@@ -129,18 +129,18 @@ class GSGWTransformer(SpectralDescriptor):
     def _feature_names(self):
         return gsgw_feature_names(self.resolution)
 
-    def _summarize(self, spectrum):
-        """Keep ``c_l = sum_j a_j w_j phi_l(j)**2``, shape (k,): all that ``g`` needs."""
-        a = spectrum.vertex_areas
-        phi = spectrum.eigenvectors
-        c = np.einsum("j,jl,jl->l", a * self._vertex_weights(a), phi, phi)  # O(mk), no m x k temp
-        return SpectrumSummary.of(spectrum, weighted_squares=c)
-
     def _describe(self, spectra):
         if self.weighting == "seed":
             self._warn_if_mixed_resolution(spectra)
-        return np.vstack([s.weighted_squares @ self._kernel_matrix(s, i)
+        return np.vstack([self._moments(s) @ self._kernel_matrix(s, i)
                           for i, s in enumerate(spectra)])
+
+    def _moments(self, summary) -> np.ndarray:
+        """``c_l = sum_j a_j w_j phi_l(j)**2``, shape (k,), from the summary's
+        ``sum_j a_j**3 phi_l(j)**2`` (``w_j = a_j**2``, or ``(a_j / mean(a))**2``)."""
+        if self.weighting == "normalized":
+            return summary.cubed_area_moments / _mean_vertex_area(summary) ** 2
+        return summary.cubed_area_moments
 
     def local_signatures(self, spectrum: Spectrum) -> np.ndarray:
         """Per-vertex signatures ``s_j`` as rows: ``S^T`` of shape (m, p).

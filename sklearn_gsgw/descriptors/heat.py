@@ -17,10 +17,9 @@ from sklearn.utils._param_validation import Interval
 
 from ._base import (
     SpectralDescriptor,
-    SpectrumSummary,
-    area_weighted_squares,
     fixed_grid,
     population_eigenvalue_range,
+    shape_name,
 )
 
 __all__ = ["HKS", "SIHKS"]
@@ -79,12 +78,10 @@ class HKS(SpectralDescriptor):
     def _feature_names(self):
         return [f"hks_t{i}" for i in range(1, self.times_.shape[0] + 1)]
 
-    def _summarize(self, spectrum):
-        return SpectrumSummary.of(spectrum, weighted_squares=area_weighted_squares(spectrum))
-
     def _describe(self, spectra):
         return np.vstack([
-            np.exp(-np.outer(self.times_, s.eigenvalues)) @ s.weighted_squares for s in spectra
+            np.exp(-np.outer(self.times_, s.eigenvalues)) @ (s.area_moments / s.total_area)
+            for s in spectra
         ])
 
 
@@ -173,6 +170,12 @@ class SIHKS(SpectralDescriptor):
         # The log makes the global SIHKS depend on every vertex and on the tau grid
         # learned in fit: no O(k) summary exists, so SIHKS keeps the whole spectra.
         return spectrum
+
+    def _from_summary(self, summary, position):
+        raise ValueError(
+            f"{shape_name(summary, position)}: SIHKS needs the eigenvectors, which a "
+            "SpectrumSummary does not keep; pass Spectrum objects or meshes"
+        )
 
     def _describe(self, spectra):
         return np.vstack([self._global(s) for s in spectra])

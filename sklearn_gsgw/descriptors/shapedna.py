@@ -13,31 +13,10 @@ from numbers import Integral
 import numpy as np
 from sklearn.utils._param_validation import Interval, StrOptions
 
-from ..mesh import _edge_counts
-from ._base import SpectralDescriptor, SpectrumSummary, shape_name
+from ..mesh import enclosed_volume
+from ._base import SpectralDescriptor, shape_name
 
-__all__ = ["CShapeDNA", "ShapeDNA", "enclosed_volume"]
-
-
-def enclosed_volume(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh") -> float:
-    """Volume enclosed by a closed triangle mesh (divergence theorem).
-
-    ``V = |sum_f v0 . (v1 x v2)| / 6``.
-
-    Raises
-    ------
-    ValueError
-        If the mesh is open: some edge does not belong to exactly two triangles.
-    """
-    _, counts = _edge_counts(faces, len(vertices))
-    n_open = int(np.count_nonzero(counts != 2))
-    if n_open:
-        raise ValueError(
-            f"{name}: the mesh is not closed ({n_open} edges not shared by exactly two "
-            "triangles), so it encloses no volume; use normalization='area'"
-        )
-    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
-    return float(abs(np.einsum("ij,ij->", v0, np.cross(v1, v2))) / 6.0)
+__all__ = ["CShapeDNA", "ShapeDNA", "enclosed_volume"]  # enclosed_volume: from ..mesh
 
 
 class ShapeDNA(SpectralDescriptor):
@@ -82,14 +61,24 @@ class ShapeDNA(SpectralDescriptor):
 
     def _summarize(self, spectrum):
         if self.normalization != "volume":
-            return SpectrumSummary.of(spectrum)
+            return spectrum.summarize()
         name = shape_name(spectrum, 0)
         if spectrum.mesh is None:
             raise ValueError(
                 f"{name}: normalization='volume' needs the mesh, but the spectrum has none"
             )
-        mesh = spectrum.mesh
-        return SpectrumSummary.of(spectrum, volume=enclosed_volume(mesh.vertices, mesh.faces, name))
+        try:
+            return spectrum.summarize(volume=True)
+        except ValueError as exc:
+            raise ValueError(f"{exc}; use normalization='area'") from None
+
+    def _from_summary(self, summary, position):
+        if self.normalization == "volume" and summary.volume is None:
+            raise ValueError(
+                f"{shape_name(summary, position)}: normalization='volume' needs the enclosed "
+                "volume, but the summary has none (make it with Spectrum.summarize(volume=True))"
+            )
+        return summary
 
     def _describe(self, spectra):
         return np.vstack([self._shape_dna(s) for s in spectra])

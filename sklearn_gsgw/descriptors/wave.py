@@ -9,8 +9,6 @@ from sklearn.utils._param_validation import Interval
 
 from ._base import (
     SpectralDescriptor,
-    SpectrumSummary,
-    area_weighted_squares,
     check_connected,
     fixed_grid,
     population_eigenvalue_range,
@@ -102,9 +100,6 @@ class WKS(SpectralDescriptor):
     def _feature_names(self):
         return [f"wks_e{i}" for i in range(1, self.energies_.shape[0] + 1)]
 
-    def _summarize(self, spectrum):
-        return SpectrumSummary.of(spectrum, weighted_squares=area_weighted_squares(spectrum))
-
     def _describe(self, spectra):
         rows = []
         for position, spectrum in enumerate(spectra):
@@ -112,5 +107,5 @@ class WKS(SpectralDescriptor):
             log_lambda = np.log(spectrum.eigenvalues[1:])
             weights = np.exp(-np.square(self.energies_[:, None] - log_lambda[None, :])
                              / (2.0 * self.sigma_**2))
-            rows.append(weights @ spectrum.weighted_squares[1:])
+            rows.append(weights @ spectrum.area_moments[1:] / spectrum.total_area)
         return np.vstack(rows)

@@ -1,5 +1,10 @@
 """The population study: one spectrum per mesh, descriptors, and per-bone group tests.
 
+Memory: the study keeps the ``O(k)`` :class:`~sklearn_gsgw.spectrum.SpectrumSummary`
+of each mesh's spectrum (streamed from the workers), plus the full spectrum of one
+example mesh for the report's figures; only with SIHKS among the descriptors does it
+keep every spectrum.
+
 :func:`run_study` is pure: it takes the tidy mesh table of
 :func:`~sklearn_gsgw.datasets.make_carpal_cohort` or
 :func:`~sklearn_gsgw.datasets.load_wrist_database` and returns a
@@ -32,7 +37,7 @@ from .._parallel import parallel_map
 from .._version import __version__
 from ..datasets import ALL_BONES
 from ..descriptors.gsgw import MixedResolutionWarning
-from ..spectrum import Spectrum
+from ..spectrum import Spectrum, SpectrumSummary
 
 __all__ = [
     "BONE_NAMES",
@@ -103,8 +108,10 @@ class StudyResult:
     features : dict of str to ndarray of shape (n_meshes, p)
         The descriptor matrix of each descriptor, rows aligned with ``meta``.
     feature_names : dict of str to ndarray of str
-    spectra : list of Spectrum
-        The one Laplace-Beltrami spectrum computed per mesh.
+    spectra : list of SpectrumSummary, or list of Spectrum
+        The one Laplace-Beltrami spectrum computed per mesh, kept as its ``O(k)``
+        summary (eigenvalues, area, vertex count, eigenvector moments), which every
+        descriptor but SIHKS accepts; full spectra when SIHKS is among the descriptors.
     sensitivity : DataFrame or None
         MANOVA p of one bone-side over resolution (rows) × number of eigenvalues
         (columns), or None when it was not computed.
@@ -116,6 +123,11 @@ class StudyResult:
         What was adjusted on the way (e.g. PCA components capped at n - g).
     timings : dict of str to float
         Wall time in seconds of each stage.
+    example_row : int or None
+        Row of ``meta`` whose full spectrum is kept: the first mesh of the
+        sensitivity bone-side, else the first mesh.
+    example_spectrum : Spectrum or None
+        Its full spectrum (eigenvectors and mesh), for the report's figures.
     """
 
     results: pd.DataFrame
@@ -130,6 +142,8 @@ class StudyResult:
     parameters: dict
     notes: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    example_row: int | None = None
+    example_spectrum: Spectrum | None = None
 
     @property
     def sides(self) -> list[str]:
@@ -140,7 +154,7 @@ class StudyResult:
 # --------------------------------------------------------------------------- spectra
 
 
-def unit_area_spectrum(spectrum: Spectrum) -> Spectrum:
+def unit_area_spectrum(spectrum: Spectrum | SpectrumSummary) -> Spectrum | SpectrumSummary:
     """The spectrum of the same mesh rescaled to unit total area, without a new eigen-solve.
 
     A uniform scaling of the surface by ``s`` maps the eigenpairs and areas as
@@ -150,13 +164,17 @@ def unit_area_spectrum(spectrum: Spectrum) -> Spectrum:
 
     Parameters
     ----------
-    spectrum : Spectrum
+    spectrum : Spectrum or SpectrumSummary
+        A summary is rescaled by :meth:`SpectrumSummary.unit_area
+        <sklearn_gsgw.spectrum.SpectrumSummary.unit_area>`.
 
     Returns
     -------
-    Spectrum
+    Spectrum or SpectrumSummary
         With ``total_area == 1`` (to round-off); the mesh, if present, is scaled too.
     """
+    if isinstance(spectrum, SpectrumSummary):
+        return spectrum.unit_area()
     area = spectrum.total_area
     scale = 1.0 / np.sqrt(area)
     mesh = spectrum.mesh.with_vertices(spectrum.mesh.vertices * scale) if spectrum.mesh else None
@@ -174,6 +192,20 @@ def _spectrum_estimator(n_eigs, *, n_jobs, cache, verbose):
     from ..spectrum import LBOSpectrum
 
     return LBOSpectrum(n_eigs=n_eigs, n_jobs=n_jobs, verbose=verbose, memory=cache)
+
+
+def _study_spectra(lbo, meshes, example_row, *, keep_all):
+    """Per mesh its summary (streamed: the workers drop the eigenvectors), or its whole
+    spectrum when ``keep_all``; and the full spectrum of ``meshes[example_row]``.
+
+    Streaming costs the example mesh a second solve (a cache hit with ``cache``).
+    """
+    lbo.fit(meshes)
+    if keep_all:
+        spectra = lbo.transform(meshes)
+        return spectra, spectra[example_row]
+    summaries = lbo.map_spectra(meshes, Spectrum.summarize)
+    return summaries, lbo.transform([meshes[example_row]])[0]
 
 
 # --------------------------------------------------------------------------- descriptors
@@ -697,7 +729,9 @@ def run_study(
     t0 = time.perf_counter()
     n_solve = max(n_eigs, max(sensitivity_n_eigs) if sensitivity else 0)
     lbo = _spectrum_estimator(n_solve, n_jobs=n_jobs, cache=cache, verbose=verbose)
-    spectra = lbo.fit_transform(table["mesh"].tolist())
+    example_row = int(_subject_rows(meta, *sensitivity)[0]) if sensitivity else 0
+    spectra, example = _study_spectra(lbo, table["mesh"].tolist(), example_row,
+                                      keep_all="sihks" in descriptors)
     t0 = lap("spectra", t0)
 
     used = [s.truncate(n_eigs) for s in spectra]
@@ -763,4 +797,5 @@ def run_study(
     return StudyResult(results=results, tables=tables, corrected=corrected, meta=meta,
                        features=features, feature_names=names, spectra=spectra,
                        sensitivity=sens_table, sensitivity_cv=sens_cv, parameters=parameters,
-                       notes=notes, timings=timings)
+                       notes=notes, timings=timings, example_row=example_row,
+                       example_spectrum=example)

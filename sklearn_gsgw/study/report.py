@@ -235,9 +235,7 @@ def make_figures(result: StudyResult) -> dict:
     figures["gsgw_codes"] = plotting.plot_gsgw_codes(panels)
 
     sens = result.parameters.get("sensitivity")
-    bone = sens[1] if sens and sens[1] in present else present[0]
-    shown_row = _rows(result, side=side, bone=bone)[0]
-    shown = result.spectra[shown_row]
+    shown_row, shown = result.example_row, result.example_spectrum
     lambda_max = float(shown.eigenvalues[result.parameters["n_eigs"] - 1])
     figures["kernel_bank"] = plotting.plot_kernel_bank(lambda_max, (1, 5, 15, 30))
     if result.sensitivity is not None:
