@@ -146,7 +146,6 @@ class Spectrum:
             With ``area_moments = sum_j a_j phi_l(j)**2`` and
             ``cubed_area_moments = sum_j a_j**3 phi_l(j)**2``, each of shape (k,).
         """
-        phi = self.eigenvectors
         a = self.vertex_areas
         enclosed = None
         if volume:
@@ -154,10 +153,11 @@ class Spectrum:
                 raise ValueError(f"{self.name}: the volume needs the mesh, but the spectrum "
                                  "has none")
             enclosed = enclosed_volume(self.mesh.vertices, self.mesh.faces, self.name)
+        moments = _weighted_squares(self.eigenvectors, np.column_stack([a, a**3]))
         return SpectrumSummary(
             eigenvalues=self.eigenvalues,
-            area_moments=np.einsum("j,jl,jl->l", a, phi, phi),  # O(mk), no m x k temporary
-            cubed_area_moments=np.einsum("j,jl,jl->l", a**3, phi, phi),
+            area_moments=moments[:, 0],
+            cubed_area_moments=moments[:, 1],
             total_area=self.total_area,
             n_vertices=self.n_vertices,
             name=self.name,
@@ -166,6 +166,16 @@ class Spectrum:
 
     def __repr__(self) -> str:
         return f"Spectrum(name={self.name!r}, n_eigs={self.n_eigs}, n_vertices={self.n_vertices})"
+
+
+def _weighted_squares(phi: np.ndarray, weights: np.ndarray, rows: int = 8192) -> np.ndarray:
+    """``(phi**2).T @ weights``, shape (k, w), one pass over ``phi`` in blocks of rows
+    (the temporary stays at ``rows * k`` floats)."""
+    out = np.zeros((phi.shape[1], weights.shape[1]))
+    for start in range(0, phi.shape[0], rows):
+        block = phi[start:start + rows]
+        out += np.square(block).T @ weights[start:start + rows]
+    return out
 
 
 @dataclass(frozen=True, eq=False, repr=False)

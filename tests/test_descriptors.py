@@ -212,7 +212,7 @@ def test_shapedna_is_scale_invariant(ellipsoid):
 
 def test_shapedna_volume_needs_a_closed_mesh(sphere):
     bare = Spectrum(sphere.eigenvalues, sphere.eigenvectors, sphere.vertex_areas, "bare.vtk")
-    with pytest.raises(ValueError, match="bare.vtk: normalization='volume' needs the mesh"):
+    with pytest.raises(ValueError, match="bare.vtk: the volume needs the mesh"):
         ShapeDNA(normalization="volume").fit_transform([bare])
     open_mesh = TriMesh(sphere.mesh.vertices, sphere.mesh.faces[1:], "cut.vtk")
     cut = Spectrum(sphere.eigenvalues, sphere.eigenvectors, sphere.vertex_areas, "cut.vtk",

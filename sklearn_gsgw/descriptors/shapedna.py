@@ -62,14 +62,9 @@ class ShapeDNA(SpectralDescriptor):
     def _summarize(self, spectrum):
         if self.normalization != "volume":
             return spectrum.summarize()
-        name = shape_name(spectrum, 0)
-        if spectrum.mesh is None:
-            raise ValueError(
-                f"{name}: normalization='volume' needs the mesh, but the spectrum has none"
-            )
         try:
             return spectrum.summarize(volume=True)
-        except ValueError as exc:
+        except ValueError as exc:  # no mesh, or an open one
             raise ValueError(f"{exc}; use normalization='area'") from None
 
     def _from_summary(self, summary, position):
