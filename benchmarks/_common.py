@@ -144,8 +144,8 @@ def machine_info() -> dict:
 
 def machine_markdown(info: dict) -> str:
     versions = ", ".join(f"{k} {v}" for k, v in info["versions"].items() if v)
-    blas = "; ".join(f"{p['internal_api']} {p['version']} ({p['library']}, "
-                     f"{p['num_threads']} threads in the parent)" for p in info["threadpools"])
+    blas = "; ".join(f"{p['internal_api']} {p['version'] or ''} ({p['library']})"
+                     for p in info["threadpools"])
     load = " / ".join(f"{x:.1f}" for x in info["load_average"])
     memory = f"{info['memory_gb']:.0f} GB RAM" if info["memory_gb"] else "RAM unknown"
     return (f"Machine: {info['cpu']}, {info['logical_cpus']} logical CPUs, {memory}; "
