@@ -108,9 +108,9 @@ class _CholespyFactor:
             cholespy.MatrixType.CSR,
         )
 
-    def solve(self, B: np.ndarray) -> np.ndarray:
+    def solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         B = np.ascontiguousarray(B, dtype=np.float64)
-        X = np.empty_like(B)
+        X = np.empty_like(B) if out is None else out
         self._solver.solve(B, X)
         return X
 
@@ -124,8 +124,12 @@ class _SuperLUFactor:
         self.n = K.shape[0]
         self._lu = spla.splu(sp.csc_matrix(K))
 
-    def solve(self, B: np.ndarray) -> np.ndarray:
-        return self._lu.solve(np.asarray(B, dtype=np.float64))
+    def solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        X = self._lu.solve(np.asarray(B, dtype=np.float64))
+        if out is None:
+            return X
+        out[...] = X
+        return out
 
 
 _BACKENDS = {"cholespy": _CholespyFactor, "superlu": _SuperLUFactor}
@@ -338,21 +342,34 @@ class _ShiftInvertOperator:
     """``C = A^{1/2} K^{-1} A^{1/2}`` applied to blocks of row vectors, counting the vectors solved.
 
     Blocks are ``(r, n)`` C-contiguous arrays, one vector per row, so that
-    every projection on the basis is a row-major matrix product.
+    every projection on the basis is a row-major matrix product. The result is
+    written into a buffer owned by the operator and reused by the next call, as
+    are the ``(n, r)`` arrays the factorization solves in; with ``scratch``, one
+    more ``(r, n)`` buffer for the caller's temporaries. Reusing them matters:
+    fresh block-sized arrays at every step cost page faults, a third of the
+    run time on a million vertices.
     """
 
     def __init__(self, factor, a):
         self._factor = factor
         self._sqrt_a = np.sqrt(a)
+        self._buffers = {}
         self.n_solves = 0
 
+    def buffers(self, r: int):
+        """``(B, X, Yt, scratch)`` for blocks of ``r`` vectors, made once."""
+        if r not in self._buffers:
+            n = self._sqrt_a.shape[0]
+            self._buffers[r] = (np.empty((n, r)), np.empty((n, r)), np.empty((r, n)),
+                                np.empty((r, n)))
+        return self._buffers[r]
+
     def __call__(self, Xt: np.ndarray) -> np.ndarray:
-        r, n = Xt.shape
+        r = Xt.shape[0]
         self.n_solves += r
-        B = np.empty((n, r))  # the (n, r) C-contiguous layout the factorizations solve in place
+        B, X, Yt, _ = self.buffers(r)
         np.multiply(Xt.T, self._sqrt_a[:, None], out=B)
-        Y = self._factor.solve(B)
-        Yt = np.empty((r, n))
+        Y = self._factor.solve(B, out=X)
         np.multiply(Y.T, self._sqrt_a, out=Yt)
         return Yt
 
@@ -401,8 +418,9 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
     basis = min(basis or 2 * wanted + 5 * block, n - block - 1)
     apply_c = _ShiftInvertOperator(factor, a)
     Qt = np.zeros((basis + block, n))  # rows: the orthonormal basis vectors
+    ritz = np.empty((keep, n))  # rows: the Ritz vectors, formed near convergence and at restarts
     H = np.zeros((basis + block, basis + block))
-    Qt[:block] = _orthonormal_rows(_deflate(_start_vectors(n, block).T.copy(), constant))[0]
+    _orthonormal_rows(_deflate(_start_vectors(n, block).T.copy(), constant), out=Qt[:block])
     # Qt[:done] has its image under C in H, Qt[done:filled] is pending; C Qt[done:filled]
     # couples with Qt[previous:] only
     previous, done, filled = 0, 0, block
@@ -425,9 +443,9 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
             predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
                                              theta[:wanted], typical_norm).max()
             skip = _blocks_to_skip(predicted / threshold)
-            ritz = None
-            if predicted <= threshold:
-                ritz = S[:, :keep].T @ Qt[:done]  # Ritz vectors as rows
+            formed = predicted <= threshold
+            if formed:
+                np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
                 values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
                 vectors = _pencil_vectors(constant, ritz[:wanted], sqrt_a)
                 residuals = residual_norms(W, a, values, vectors)
@@ -437,8 +455,8 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
                 threshold = min(0.9 * tol * predicted / residual, 0.5 * threshold)
             if filled > basis:
                 break
-        if ritz is None:
-            ritz = S[:, :keep].T @ Qt[:done]
+        if not formed:
+            np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
         width = filled - done
         Qt[keep:keep + width] = Qt[done:filled]
         Qt[:keep] = ritz
@@ -494,29 +512,30 @@ def _pencil_vectors(constant, ritz_rows, sqrt_a):
     return vectors
 
 
-def _deflate(Yt, constant):
-    """Remove the component along the unit vector ``constant`` from each row, in place."""
-    Yt -= np.outer(Yt @ constant, constant)
+def _deflate(Yt, constant, scratch=None):
+    """Remove the component along the unit vector ``constant`` from each row, in place
+    (``scratch``: an array of ``Yt``'s shape for the temporary)."""
+    Yt -= np.outer(Yt @ constant, constant, out=scratch)
     return Yt
 
 
-def _orthonormal_rows(Yt):
-    """``Y = P R`` by Cholesky QR for the rows ``Y^T``; returns ``(P^T, R)``.
+def _orthonormal_rows(Yt, out):
+    """``Y = P R`` by Cholesky QR for the rows ``Y^T``: writes ``P^T`` into ``out``
+    (an array of ``Yt``'s shape) and returns ``R``.
 
     Householder QR is used if ``Y^T Y`` is numerically singular.
     """
     try:
         R = sla.cholesky(Yt @ Yt.T)
+        singular = np.abs(np.diag(R)).min() <= 1e-6 * np.abs(np.diag(R)).max()
     except np.linalg.LinAlgError:
-        return _householder_rows(Yt)
-    if np.abs(np.diag(R)).min() <= 1e-6 * np.abs(np.diag(R)).max():
-        return _householder_rows(Yt)
-    return sla.solve_triangular(R, np.eye(R.shape[0])).T @ Yt, R
-
-
-def _householder_rows(Yt):
-    P, R = np.linalg.qr(Yt.T)
-    return np.ascontiguousarray(P.T), R
+        singular = True
+    if singular:
+        P, R = np.linalg.qr(Yt.T)
+        out[...] = P.T
+    else:
+        np.matmul(sla.solve_triangular(R, np.eye(R.shape[0])).T, Yt, out=out)
+    return R
 
 
 def _expand(Qt, H, previous, done, filled, apply_c, constant):
@@ -530,22 +549,22 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant):
     norm (a sampled form of partial reorthogonalization: the loss of
     orthogonality grows slowly, block by block).
     """
-    Yt = _deflate(apply_c(Qt[done:filled]), constant)
+    width = filled - done
+    scratch = apply_c.buffers(width)[3]
+    Yt = _deflate(apply_c(Qt[done:filled]), constant, scratch)
     local = Qt[previous:filled]
-    coefficients = np.zeros((filled, filled - done))
+    coefficients = np.zeros((filled, width))
     coefficients[previous:] = (Yt @ local.T).T
-    Yt -= coefficients[previous:].T @ local
-    _deflate(Yt, constant)
+    Yt -= np.matmul(coefficients[previous:].T, local, out=scratch)
+    _deflate(Yt, constant, scratch)
     basis = Qt[:filled]
     correction = (Yt @ basis.T).T
     if np.abs(correction).max() > _REORTHOGONALIZE * np.linalg.norm(Yt, axis=1).min():
-        Yt -= correction.T @ basis
+        Yt -= np.matmul(correction.T, basis, out=scratch)
         coefficients += correction
     H[:filled, done:filled] = coefficients
     H[done:filled, :filled] = coefficients.T
-    Pt, R = _orthonormal_rows(Yt)
-    width = Pt.shape[0]
-    Qt[filled:filled + width] = Pt
+    R = _orthonormal_rows(Yt, out=Qt[filled:filled + width])
     H[filled:filled + width, done:filled] = R
     H[done:filled, filled:filled + width] = R.T
     return filled, filled + width

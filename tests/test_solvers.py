@@ -271,7 +271,7 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
     constant = sqrt_a / np.linalg.norm(sqrt_a)
     Qt, H = np.zeros((6 * block, n)), np.zeros((6 * block, 6 * block))
     start = solvers._start_vectors(n, block).T.copy()
-    Qt[:block] = solvers._orthonormal_rows(solvers._deflate(start, constant))[0]
+    solvers._orthonormal_rows(solvers._deflate(start, constant), out=Qt[:block])
     previous, done, filled = 0, 0, block
     for _ in range(4):
         previous, (done, filled) = done, solvers._expand(Qt, H, previous, done, filled,
