@@ -83,7 +83,13 @@ def _cholespy():
 
 
 def available_backends() -> tuple[str, ...]:
-    """Factorization backends importable here, fastest first."""
+    """Factorization backends importable here, fastest first.
+
+    Returns
+    -------
+    tuple of str
+        ``("cholespy", "superlu")`` when cholespy is installed, else ``("superlu",)``.
+    """
     try:
         _cholespy()
     except ImportError:
@@ -285,8 +291,17 @@ def fix_signs(eigenvectors: np.ndarray) -> np.ndarray:
     """Flip each column so that its entry of largest magnitude is positive.
 
     Ties (within a relative 1e-3) go to the lowest vertex index, so the choice
-    does not depend on round-off between symmetric vertices. Returns a new
-    array of the same shape (m, k).
+    does not depend on round-off between symmetric vertices.
+
+    Parameters
+    ----------
+    eigenvectors : ndarray of shape (m, k)
+
+    Returns
+    -------
+    ndarray of shape (m, k)
+        A new array: ``eigenvectors * s`` with ``s_l = sign(phi_l(j_l))`` at the
+        vertex ``j_l`` of largest ``|phi_l|``.
     """
     return eigenvectors * _sign_flips(eigenvectors)
 

@@ -617,6 +617,16 @@ def make_group_test_scorer(pvalue="manova", statistic=None, tie_break="manova"):
 def group_test_scoring(statistic=None, tie_break="manova"):
     """Scorers for multi-metric ``GridSearchCV``: both p-values of every setting in ``cv_results_``.
 
+    Each scorer returns ``-log10 p`` (larger is better, as scikit-learn maximizes)
+    of a fitted pipeline ending in :class:`GroupShapeTest`.
+
+    Parameters
+    ----------
+    statistic : {"wilks", "pillai", "hotelling-lawley", "roy"} or None, default=None
+        The MANOVA statistic; None keeps the test's own.
+    tie_break : {"manova"} or None, default="manova"
+        Passed to :func:`make_group_test_scorer` for both scorers.
+
     Returns
     -------
     dict

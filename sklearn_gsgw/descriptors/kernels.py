@@ -46,6 +46,8 @@ class Kernel(ABC):
     Subclasses define :meth:`evaluate` (vectorised over ``x >= 0``) and the class
     attributes ``name`` (the string accepted by ``GSGWTransformer(kernel=...)``)
     and ``gamma`` (``max_{x >= 0} g(x)``, the height the scaling function starts at).
+    ``kernel(x)`` takes an array-like ``x`` of any shape and returns ``g(x)`` as a
+    float64 ndarray of the same shape.
     """
 
     name = "kernel"
@@ -112,7 +114,17 @@ KERNELS = {MexicanHat.name: MexicanHat, ABSpline3.name: ABSpline3}
 
 
 def get_kernel(kernel) -> Kernel:
-    """Return the :class:`Kernel` for a name in :data:`KERNELS` or a kernel instance."""
+    """Return the :class:`Kernel` for a name in :data:`KERNELS` or a kernel instance.
+
+    Parameters
+    ----------
+    kernel : str or Kernel
+        ``"mexican_hat"``, ``"abspline3"``, or a :class:`Kernel` (returned as is).
+
+    Returns
+    -------
+    Kernel
+    """
     if isinstance(kernel, Kernel):
         return kernel
     if isinstance(kernel, str) and kernel in KERNELS:
@@ -252,12 +264,30 @@ def frame_bounds(x, lambda_max: float, level: int, kernel="mexican_hat",
 
 
 def gsgw_n_features(resolution: int) -> int:
-    """Length ``p = (R + 1)(R + 2)/2 - 1`` of a resolution-``R`` GSGW signature."""
+    """Length ``p = (R + 1)(R + 2)/2 - 1`` of a resolution-``R`` GSGW signature.
+
+    Level ``L`` contributes ``L`` wavelet coefficients and one scaling coefficient, so
+    ``p = sum_{L=1}^{R} (L + 1)``.
+
+    Parameters
+    ----------
+    resolution : int
+        ``R >= 1``.
+
+    Returns
+    -------
+    int
+    """
     return (resolution + 1) * (resolution + 2) // 2 - 1
 
 
 def gsgw_feature_names(resolution: int) -> list[str]:
     """Feature names in signature order: ``gsgw_L{L}_t{i}`` (i = 1..L), then ``gsgw_L{L}_h``.
+
+    Parameters
+    ----------
+    resolution : int
+        ``R``; the levels are ``L = 1..R``.
 
     Returns
     -------

@@ -31,7 +31,17 @@ def _new_figure(width: float, height: float) -> Figure:
 
 
 def figure_to_png(figure: Figure, *, dpi: int = 100) -> bytes:
-    """PNG bytes of ``figure``, rendered with the Agg canvas."""
+    """PNG bytes of ``figure``, rendered with the Agg canvas.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+    dpi : int, default=100
+
+    Returns
+    -------
+    bytes
+    """
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=dpi)
     return buffer.getvalue()
@@ -48,6 +58,10 @@ def plot_gsgw_codes(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], *,
     log_scale : bool, default=True
         Logarithmic y axis when all values are positive (the seed GSGW spans
         several decades); symmetric-log otherwise.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     figure = _new_figure(6.5, 2.8 * len(panels))
     axes = figure.subplots(len(panels), 1, squeeze=False)[:, 0]
@@ -79,6 +93,22 @@ def plot_kernel_bank(lambda_max: float, resolutions: Sequence[int] = (1, 5, 15, 
     g(t_k x), their squared sum ``G(x) = h(x)**2 + sum_k g(t_k x)**2`` (dark line)
     and its frame bounds ``A = min G`` (dotted) and ``B = max G`` (dash-dotted)
     over ``0 <= x <= lambda_max``.
+
+    Parameters
+    ----------
+    lambda_max : float
+        Largest eigenvalue of the spectrum (sets the scales and the x range).
+    resolutions : sequence of int, default=(1, 5, 15, 30)
+        One panel per resolution ``R``.
+    kernel : str or Kernel, default="mexican_hat"
+    lpfactor : float, default=20
+        ``lambda_min = lambda_max / lpfactor``.
+    n_points : int, default=1000
+        Samples of ``x``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     from ..descriptors.kernels import filter_bank, frame_bounds
 
@@ -110,6 +140,12 @@ def plot_sensitivity(table, *, title: str = "MANOVA p") -> Figure:
     ----------
     table : DataFrame
         Index: resolutions; columns: eigenvalue counts; values: p in (0, 1].
+    title : str, default="MANOVA p"
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        p on a logarithmic colour scale; each cell is annotated with its p-value.
     """
     values = table.to_numpy(dtype=np.float64)
     figure = _new_figure(6.0, 4.5)
@@ -139,7 +175,14 @@ def plot_eigenfunctions(spectrum, indices: Sequence[int] = (1, 2, 3, 4), *,
     spectrum : Spectrum
         With its mesh.
     indices : sequence of int, default=(1, 2, 3, 4)
-        0-based eigenpair indices (1..4 are the 2nd to 5th eigenfunctions).
+        0-based eigenpair indices (1..4 are the 2nd to 5th eigenfunctions): column
+        ``i`` of ``spectrum.eigenvectors`` (shape (m, k)) colours the vertices.
+    title : str or None, default=None
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One 3-D panel per index.
     """
     from matplotlib import colormaps
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection

@@ -138,7 +138,17 @@ def _side_caption(result: StudyResult, side: str, corrected: bool = False,
 
 
 def methods_text(result: StudyResult) -> str:
-    """A paragraph that records every parameter of the run, the version and the seed."""
+    """A paragraph that records every parameter of the run, the version and the seed.
+
+    Parameters
+    ----------
+    result : StudyResult
+
+    Returns
+    -------
+    str
+        Markdown text for the report's methods section.
+    """
     p = result.parameters
     labels = ", ".join(DESCRIPTORS.get(d, d) for d in p["descriptors"])
     sizes = result.results.drop_duplicates(["side", "bone"])["group_sizes"].unique()
@@ -216,7 +226,20 @@ def _gsgw_codes(result: StudyResult, rows) -> dict:
 
 
 def make_figures(result: StudyResult) -> dict:
-    """The report's figures as ``{name: matplotlib Figure}`` (names as in FIGURE_CAPTIONS)."""
+    """The report's figures as ``{name: matplotlib Figure}`` (names as in FIGURE_CAPTIONS).
+
+    Parameters
+    ----------
+    result : StudyResult
+        Its ``example_spectrum`` gives the kernel bank's ``lambda_max`` and the
+        eigenfunction panels.
+
+    Returns
+    -------
+    dict of str to matplotlib.figure.Figure
+        ``"gsgw_codes"``, ``"kernel_bank"``, ``"sensitivity"`` (when the grid was
+        computed) and ``"eigenfunctions"`` (when the example has its mesh).
+    """
     from . import plotting
 
     figures = {}
