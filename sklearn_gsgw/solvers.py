@@ -34,6 +34,7 @@ retries with the next method and finally raises ``RuntimeError`` naming the mesh
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +67,33 @@ _SEED = 0
 
 #: Relative overlap with the basis above which a block is re-orthogonalized.
 _REORTHOGONALIZE = 1e-12
+
+
+# --------------------------------------------------------------------------- memory
+
+
+@contextmanager
+def _small_pages():
+    """Ask numpy not to request transparent huge pages for new arrays, for the block.
+
+    numpy ``madvise``s every large array for huge pages. Where the kernel's THP
+    ``defrag`` setting is ``madvise`` (a common default), each first touch of such
+    memory may compact physical memory synchronously: on the 2-core development
+    machine that cost a fresh process 0.8 s of a 0.7 s solve at 41k vertices and
+    3 s of 9 s at 164k, with no gain afterwards. The setting is numpy's own process-wide
+    flag (``_set_madvise_hugepage``); it is restored on exit, and left alone where
+    numpy lacks it.
+    """
+    core = getattr(np, "_core", None) or np.core
+    setter = getattr(core.multiarray, "_set_madvise_hugepage", None)
+    if setter is None:
+        yield
+        return
+    previous = setter(False)
+    try:
+        yield
+    finally:
+        setter(previous)
 
 
 # --------------------------------------------------------------------------- backends
@@ -670,6 +698,11 @@ def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") 
     RuntimeError
         If no method produces pairs that pass :func:`verify_eigenpairs`.
     """
+    with _small_pages():
+        return _solve(W, a, k, solver, name)
+
+
+def _solve(W, a, k, solver, name):
     W = sp.csr_matrix(W, dtype=np.float64)
     a = np.asarray(a, dtype=np.float64)
     n = W.shape[0]

@@ -291,3 +291,18 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
                                             (1e12, 3), (np.nan, 0)])
 def test_blocks_to_skip(ratio, skipped):
     assert solvers._blocks_to_skip(ratio) == skipped
+
+
+def test_solve_turns_off_numpys_huge_page_advice_and_restores_it(bumpy_operators, monkeypatch):
+    multiarray = np._core.multiarray
+    real = multiarray._set_madvise_hugepage
+    calls = []
+    monkeypatch.setattr(multiarray, "_set_madvise_hugepage",
+                        lambda flag: calls.append(flag) or real(flag))
+    previous = real(True)
+    try:
+        solvers.solve_eigenpairs(*bumpy_operators, 8)
+        assert calls == [False, True]  # off for the solve, then back to what it was
+        assert real(True) is True
+    finally:
+        real(previous)
