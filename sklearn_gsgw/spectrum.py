@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import partial
 from numbers import Integral
 
@@ -23,12 +23,14 @@ import scipy.sparse as sp
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
 from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 
-from ._cache import cached, mesh_digest
+from ._cache import cached, file_digest, mesh_digest, spectrum_cache
 from ._parallel import parallel_map
 from .mesh import TriMesh, enclosed_volume
 from .solvers import SOLVERS, _small_pages, solve_eigenpairs
 
 __all__ = [
+    "MeshRepairWarning",
+    "SETTINGS_KEYS",
     "Spectrum",
     "SpectrumSummary",
     "LBOSpectrum",
@@ -46,6 +48,19 @@ LAPLACIANS = ("cotan", "intrinsic_delaunay")
 ZERO_EIGENVALUE_TOL = 1e-6
 
 
+#: The keys of :attr:`Spectrum.settings`: the operator choices that made a spectrum.
+SETTINGS_KEYS = ("mass", "laplacian", "normalize_area")
+
+
+class MeshRepairWarning(UserWarning):
+    """A mesh was repaired (``on_invalid="repair"``) before its spectrum was computed.
+
+    The message names the mesh and what changed; the spectrum keeps the
+    :class:`~sklearn_gsgw.mesh.MeshReport` as :attr:`Spectrum.repair_report`, whose
+    ``vertex_map`` maps the input vertices to the repaired mesh's.
+    """
+
+
 def _readonly(array) -> np.ndarray:
     """A read-only float64 array that no one else can write: ``array`` itself if it
     already is one (it owns its data and is frozen), else a frozen copy."""
@@ -57,13 +72,31 @@ def _readonly(array) -> np.ndarray:
     return array
 
 
-def _set_frozen_state(obj, state: dict) -> None:
+def _check_settings(settings, name: str) -> dict | None:
+    """``settings`` as a fresh dict of exactly :data:`SETTINGS_KEYS`, or None."""
+    if settings is None:
+        return None
+    if not isinstance(settings, dict) or set(settings) != set(SETTINGS_KEYS):
+        raise ValueError(
+            f"{name}: settings must be None or a dict with the keys {list(SETTINGS_KEYS)}, "
+            f"got {settings!r}"
+        )
+    return {key: settings[key] for key in SETTINGS_KEYS}
+
+
+def _unit_area_settings(settings: dict | None) -> dict | None:
+    """The settings of a spectrum rescaled to unit area: those of ``normalize_area=True``."""
+    return None if settings is None else {**settings, "normalize_area": True}
+
+
+def _set_frozen_state(obj, state: dict, defaults: dict) -> None:
     """Unpickle a frozen container: its arrays are fresh copies, ours alone, so they are
-    frozen in place rather than copied again."""
-    for field, value in state.items():
+    frozen in place rather than copied again; fields added since the pickle get
+    their defaults."""
+    for field_name, value in {**defaults, **state}.items():
         if isinstance(value, np.ndarray):
             value.flags.writeable = False
-        object.__setattr__(obj, field, value)
+        object.__setattr__(obj, field_name, value)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -82,7 +115,15 @@ class Spectrum:
     name : str
         Name of the mesh the spectrum belongs to.
     mesh : TriMesh or None
-        The mesh (after any area normalization) the operators were built on.
+        The mesh (after any repair and area normalization) the operators were built on.
+    settings : dict or None, keyword-only
+        The operator choices that made the spectrum, ``{"mass": ..., "laplacian": ...,
+        "normalize_area": ...}`` (see :class:`LBOSpectrum`); None when unknown. A
+        descriptor fitted on spectra solves meshes it is later given with these.
+    repair_report : MeshReport or None, keyword-only
+        What ``on_invalid="repair"`` changed in the input mesh before the solve (its
+        ``vertex_map`` maps the input vertices to those of :attr:`mesh`); None when
+        the mesh was used as given.
     """
 
     eigenvalues: np.ndarray
@@ -90,11 +131,14 @@ class Spectrum:
     vertex_areas: np.ndarray
     name: str = "mesh"
     mesh: TriMesh | None = None
+    settings: dict | None = field(default=None, kw_only=True)
+    repair_report: object | None = field(default=None, kw_only=True)
 
     def __post_init__(self):
         object.__setattr__(self, "eigenvalues", _readonly(self.eigenvalues))
         object.__setattr__(self, "eigenvectors", _readonly(self.eigenvectors))
         object.__setattr__(self, "vertex_areas", _readonly(self.vertex_areas))
+        object.__setattr__(self, "settings", _check_settings(self.settings, self.name))
         k, m = self.eigenvalues.shape[0], self.vertex_areas.shape[0]
         if self.eigenvalues.ndim != 1 or self.eigenvectors.shape != (m, k):
             raise ValueError(
@@ -103,7 +147,7 @@ class Spectrum:
             )
 
     def __setstate__(self, state):
-        _set_frozen_state(self, state)
+        _set_frozen_state(self, state, {"settings": None, "repair_report": None})
 
     @property
     def n_eigs(self) -> int:
@@ -120,6 +164,11 @@ class Spectrum:
         """Total surface area, the sum of the vertex areas."""
         return float(self.vertex_areas.sum())
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the eigenpairs and vertex areas, ``8 (m k + k + m)``."""
+        return int(self.eigenvalues.nbytes + self.eigenvectors.nbytes + self.vertex_areas.nbytes)
+
     def truncate(self, k: int) -> Spectrum:
         """Return the spectrum of the first ``k`` eigenpairs (``1 <= k <= n_eigs``)."""
         if int(k) != k or not 1 <= k <= self.n_eigs:
@@ -129,8 +178,35 @@ class Spectrum:
         k = int(k)
         if k == self.n_eigs:
             return self
-        return Spectrum(self.eigenvalues[:k], self.eigenvectors[:, :k], self.vertex_areas,
-                        self.name, self.mesh)
+        return replace(self, eigenvalues=self.eigenvalues[:k],
+                       eigenvectors=self.eigenvectors[:, :k])
+
+    def unit_area(self) -> Spectrum:
+        """The spectrum of the same surface scaled to unit total area (no new eigen-solve).
+
+        Scaling the surface by ``s`` maps ``lambda -> lambda / s**2``,
+        ``a -> s**2 a`` and ``phi -> phi / s`` (so that ``Phi^T A Phi = I`` still
+        holds). Unit area is ``s = A**-1/2`` with ``A`` the total area, so
+
+        ``lambda' = A lambda``,  ``phi' = sqrt(A) phi``,  ``a' = a / A``,
+
+        and the mesh is scaled by ``A**-1/2`` about the origin. This is the spectrum
+        that ``normalize_area=True`` gives, and :attr:`settings` says so
+        (``normalize_area`` becomes True, the other settings stay); the name and
+        :attr:`repair_report` are kept.
+
+        Returns
+        -------
+        Spectrum
+            With ``total_area == 1`` to round-off.
+        """
+        area = self.total_area
+        mesh = None if self.mesh is None else self.mesh.with_vertices(
+            self.mesh.vertices / np.sqrt(area))
+        return replace(self, eigenvalues=self.eigenvalues * area,
+                       eigenvectors=self.eigenvectors * np.sqrt(area),
+                       vertex_areas=self.vertex_areas / area, mesh=mesh,
+                       settings=_unit_area_settings(self.settings))
 
     def summarize(self, *, volume: bool = False) -> SpectrumSummary:
         """The ``O(k)`` numbers of this spectrum that the global descriptors use.
@@ -144,7 +220,8 @@ class Spectrum:
         -------
         SpectrumSummary
             With ``area_moments = sum_j a_j phi_l(j)**2`` and
-            ``cubed_area_moments = sum_j a_j**3 phi_l(j)**2``, each of shape (k,).
+            ``cubed_area_moments = sum_j a_j**3 phi_l(j)**2``, each of shape (k,), and
+            the same :attr:`settings`.
         """
         a = self.vertex_areas
         enclosed = None
@@ -162,6 +239,7 @@ class Spectrum:
             n_vertices=self.n_vertices,
             name=self.name,
             volume=enclosed,
+            settings=self.settings,
         )
 
     def __repr__(self) -> str:
@@ -207,6 +285,8 @@ class SpectrumSummary:
     name : str
     volume : float or None, default=None
         Enclosed volume, when it was asked for (Shape-DNA's volume normalization).
+    settings : dict or None, default=None
+        :attr:`Spectrum.settings` of the spectrum summarized.
     """
 
     eigenvalues: np.ndarray
@@ -216,10 +296,12 @@ class SpectrumSummary:
     n_vertices: int
     name: str = "mesh"
     volume: float | None = None
+    settings: dict | None = field(default=None, kw_only=True)
 
     def __post_init__(self):
-        for field in ("eigenvalues", "area_moments", "cubed_area_moments"):
-            object.__setattr__(self, field, _readonly(getattr(self, field)))
+        for field_name in ("eigenvalues", "area_moments", "cubed_area_moments"):
+            object.__setattr__(self, field_name, _readonly(getattr(self, field_name)))
+        object.__setattr__(self, "settings", _check_settings(self.settings, self.name))
         k = self.eigenvalues.shape[0]
         if not (self.eigenvalues.ndim == 1 and self.area_moments.shape == (k,)
                 and self.cubed_area_moments.shape == (k,)):
@@ -229,7 +311,7 @@ class SpectrumSummary:
             )
 
     def __setstate__(self, state):
-        _set_frozen_state(self, state)
+        _set_frozen_state(self, state, {"settings": None})
 
     @property
     def n_eigs(self) -> int:
@@ -253,12 +335,14 @@ class SpectrumSummary:
 
         Scaling by ``s = A**-1/2`` maps ``lambda -> A lambda``, ``a -> a / A`` and
         ``phi -> sqrt(A) phi``, so ``area_moments`` stay and ``cubed_area_moments``
-        become ``cubed_area_moments / A**2``; the volume becomes ``V / A**1.5``.
+        become ``cubed_area_moments / A**2``; the volume becomes ``V / A**1.5``, and
+        ``settings["normalize_area"]`` becomes True (as :meth:`Spectrum.unit_area`).
         """
         area = self.total_area
         return replace(self, eigenvalues=self.eigenvalues * area,
                        cubed_area_moments=self.cubed_area_moments / area**2, total_area=1.0,
-                       volume=None if self.volume is None else self.volume / area**1.5)
+                       volume=None if self.volume is None else self.volume / area**1.5,
+                       settings=_unit_area_settings(self.settings))
 
     def __repr__(self) -> str:
         return (f"SpectrumSummary(name={self.name!r}, n_eigs={self.n_eigs}, "
@@ -348,9 +432,10 @@ def compute_spectrum(
     return _spectrum_of_mesh(mesh, params, memory=None)
 
 
-def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = None) -> Spectrum:
+def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = None,
+                      repair_report=None) -> Spectrum:
     """Solve (or fetch from ``memory``, keyed by mesh content) and wrap as a Spectrum
-    named ``name`` (default: the mesh's name)."""
+    named ``name`` (default: the mesh's name) that records its settings."""
     solve = cached(memory, _eigenpairs, ignore=("vertices", "faces", "name"))
     values, vectors, areas, scale = solve(
         mesh_digest(mesh.vertices, mesh.faces), mesh.vertices, mesh.faces, params["n_eigs"],
@@ -359,7 +444,9 @@ def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = No
     )
     if scale != 1.0:
         mesh = mesh.with_vertices(mesh.vertices * scale)
-    return Spectrum(values, vectors, areas, name or mesh.name, mesh)
+    settings = {key: params[key] for key in SETTINGS_KEYS}
+    return Spectrum(values, vectors, areas, name or mesh.name, mesh, settings=settings,
+                    repair_report=repair_report)
 
 
 def _eigenpairs(digest, vertices, faces, n_eigs, mass, laplacian, normalize_area, solver,
@@ -394,21 +481,115 @@ def _check_components(eigenvalues, area, name, on_invalid):
     warnings.warn(message + "; their spectra are interleaved", RuntimeWarning, stacklevel=3)
 
 
-def _spectrum_of_item(indexed_item, *, params, memory, func=None):
-    """Coerce, check and solve one input item, then apply ``func`` (runs inside a joblib worker)."""
+def _item_name(mesh: TriMesh, index: int) -> str:
+    return f"X[{index}]" if mesh.name == "mesh" else mesh.name
+
+
+def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
+    """Coerce, check and solve one input item, then apply ``func`` (runs inside a joblib worker).
+
+    Returns ``(result, spectrum_to_cache, repair_report, name)``: ``result`` is
+    ``func(spectrum)`` (the spectrum itself when ``func`` is None), ``spectrum_to_cache``
+    the spectrum when it takes at most ``keep_bytes`` bytes (else None),
+    ``repair_report`` what ``on_invalid="repair"`` changed (None when nothing changed)
+    and ``name`` the item's name.
+    """
     from .io import as_mesh
     from .mesh import check_mesh
 
     index, item = indexed_item
-    with _small_pages():  # the whole per-mesh job allocates large arrays once each
-        mesh = as_mesh(item, name=f"X[{index}]")
-        mesh, _ = check_mesh(mesh, on_invalid=params["on_invalid"])
-        spectrum = _spectrum_of_mesh(mesh, params, memory,
-                                     name=f"X[{index}]" if mesh.name == "mesh" else mesh.name)
-        return spectrum if func is None else func(spectrum)
+    name, size = f"X[{index}]", ""
+    try:
+        mesh = as_mesh(item, name=name)
+        name = _item_name(mesh, index)
+        size = f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
+        mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
+        report = report if report.changed else None
+        spectrum = _spectrum_of_mesh(mesh, params, memory, name=name, repair_report=report)
+        result = spectrum if func is None else func(spectrum)
+    except MemoryError:
+        raise ValueError(
+            f"{name}: out of memory computing {params['n_eigs']} eigenpairs of the mesh{size}; "
+            "decimate the mesh, lower n_eigs or use fewer parallel jobs (n_jobs)"
+        ) from None
+    keep = spectrum if 0 < spectrum.nbytes <= keep_bytes else None
+    return result, keep, report, name
 
 
-class LBOSpectrum(TransformerMixin, BaseEstimator):
+def _repair_message(name: str, report) -> str:
+    return (f"{name}: the mesh was repaired before its spectrum was computed: "
+            f"{report.repair_summary()} (now {report.n_vertices} vertices, {report.n_faces} "
+            "triangles); Spectrum.repair_report.vertex_map maps the input vertices to the "
+            "repaired ones")
+
+
+def _renamed(spectrum: Spectrum, name: str) -> Spectrum:
+    """A cached spectrum under the name of the item that asked for it."""
+    return spectrum if spectrum.name == name else replace(spectrum, name=name)
+
+
+def _cache_key(item, index: int, params: dict):
+    """``(item, key, name)``: the item to solve (an in-memory mesh is coerced here, once),
+    its content key for :data:`~sklearn_gsgw._cache.spectrum_cache` and the name its
+    spectrum gets (None for a file: its name comes with the cached spectrum, as the
+    key holds the path). Files are keyed by their bytes and path, meshes by their
+    vertex and face bytes."""
+    from .io import as_mesh
+
+    settings = tuple((key, params[key]) for key in sorted(params))
+    if isinstance(item, (str, os.PathLike)):
+        try:
+            return item, ("file", os.path.realpath(item), file_digest(item), settings), None
+        except OSError:  # let the loader report it, with its own message
+            return item, None, None
+    mesh = as_mesh(item, name=f"X[{index}]")
+    key = ("mesh", mesh_digest(mesh.vertices, mesh.faces), settings)
+    return mesh, key, _item_name(mesh, index)
+
+
+def check_shape_list(X, *, who: str, what: str) -> list:
+    """``X`` as a non-empty list of items, or a ValueError that says what is wrong.
+
+    Refused: a table (its iteration gives column names), a single mesh, spectrum,
+    string, bytes or dict, a numeric array, a non-iterable, an empty list.
+
+    Parameters
+    ----------
+    X : object
+    who : str
+        The estimator, for the message.
+    what : str
+        What the list should hold, e.g. ``"meshes"``.
+
+    Returns
+    -------
+    list
+    """
+    if hasattr(X, "columns"):
+        raise ValueError(
+            f"{who} expects a list of {what}, got a table; pass one column, "
+            "e.g. table['mesh'].tolist()"
+        )
+    if isinstance(X, (Spectrum, SpectrumSummary, str, bytes, dict, os.PathLike)) or hasattr(
+            X, "vertices"):
+        raise ValueError(
+            f"{who} expects a list of {what}, got a single {type(X).__name__}; "
+            "wrap it in a list"
+        )
+    if isinstance(X, np.ndarray) and X.dtype != object:
+        raise ValueError(
+            f"{who} expects a list of {what}, got a numeric array of shape {X.shape}"
+        )
+    try:
+        items = list(X)
+    except TypeError:
+        raise ValueError(f"{who} expects a list of {what}, got {type(X).__name__}") from None
+    if not items:
+        raise ValueError(f"{who} expects a non-empty list of {what}, got an empty one")
+    return items
+
+
+class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
     """Laplace-Beltrami eigenpairs of each mesh: meshes in, :class:`Spectrum` objects out.
 
     Solves ``W phi = lambda A phi`` with ``W = -cotmatrix`` (positive
@@ -434,22 +615,41 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         Sparse factorization backend; "auto" uses cholespy when installed,
         else SuperLU. The other backend serves as a fallback.
     on_invalid : {"raise", "repair"}, default="raise"
-        Passed to :func:`sklearn_gsgw.mesh.check_mesh`; with "repair", a mesh
-        that still has several zero eigenvalues only warns.
+        Passed to :func:`sklearn_gsgw.mesh.check_mesh`. With "repair", each
+        repaired mesh gives a :class:`MeshRepairWarning` naming it and what
+        changed, its spectrum keeps the report (:attr:`Spectrum.repair_report`,
+        with the ``vertex_map`` back to the input vertices), and a mesh that still
+        has several zero eigenvalues only warns.
     n_jobs : int or None, default=None
         Meshes solved in parallel with joblib (BLAS limited to one thread per
         worker). None means 1 unless in a :func:`joblib.parallel_config` context.
     verbose : int, default=0
         ``> 0`` shows a progress bar over meshes.
     memory : None, str, os.PathLike or joblib.Memory, default=None
-        Cache of spectra keyed by mesh content (vertex and face bytes, not the
-        name) and the spectrum parameters.
+        Cache of spectra on disk, keyed by mesh content (vertex and face bytes,
+        not the name) and the spectrum parameters.
+    cache : bool, default=True
+        Keep the spectra in the process-wide in-memory cache
+        :data:`sklearn_gsgw.spectrum_cache` (least recently used entries evicted
+        beyond ``spectrum_cache.max_bytes``, 1 GiB by default), keyed by the mesh
+        content (the file's bytes and path, or the vertex and face bytes) and the
+        parameters above but ``n_jobs``, ``verbose`` and ``memory``. A grid search
+        over a pipeline that starts with this transformer then solves each mesh
+        once: every candidate's clone, refit and scorer finds the spectra there.
+        ``False`` solves every mesh at every call.
 
     Attributes
     ----------
     n_meshes_seen_ : int
         Number of meshes passed to :meth:`fit` (bookkeeping only; the
         transformer is stateless).
+
+    Notes
+    -----
+    The output is a list of :class:`Spectrum` objects, not an array:
+    :meth:`set_output` accepts any configuration and leaves it unchanged (as
+    scikit-learn documents for transformers with non-array output), so that
+    ``pipeline.set_output(transform="pandas")`` configures the steps after it.
 
     Examples
     --------
@@ -469,12 +669,13 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         "n_jobs": [Integral, None],
         "verbose": ["verbose"],
         "memory": [None, str, os.PathLike, HasMethods(["cache"])],
+        "cache": ["boolean"],
     }
 
     def __init__(
         self,
-        n_eigs=31,
         *,
+        n_eigs=31,
         mass="voronoi",
         laplacian="cotan",
         normalize_area=False,
@@ -483,6 +684,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         n_jobs=None,
         verbose=0,
         memory=None,
+        cache=True,
     ):
         self.n_eigs = n_eigs
         self.mass = mass
@@ -493,22 +695,25 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         self.n_jobs = n_jobs
         self.verbose = verbose
         self.memory = memory
+        self.cache = cache
 
     @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X=None, y=None):
-        """Validate the parameters; the spectra themselves are computed in :meth:`transform`.
+        """Validate the parameters and the input list; the spectra are computed in
+        :meth:`transform`.
 
         Parameters
         ----------
         X : list of meshes or None
-            Ignored apart from its length.
+            Checked as in :meth:`transform` (a non-empty list), not solved. None
+            validates the parameters only.
         y : ignored
 
         Returns
         -------
         self
         """
-        self.n_meshes_seen_ = 0 if X is None else len(X)
+        self.n_meshes_seen_ = 0 if X is None else len(self._meshes(X))
         return self
 
     def transform(self, X):
@@ -524,6 +729,8 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         Returns
         -------
         spectra : list of Spectrum, length len(X)
+            Each with :attr:`Spectrum.settings` ``{"mass", "laplacian",
+            "normalize_area"}`` of this transformer.
 
         Notes
         -----
@@ -536,9 +743,11 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
     def map_spectra(self, X, func=None):
         """Compute the spectrum of each mesh and hand it to ``func`` in the worker.
 
-        Each spectrum is dropped as soon as ``func`` returns, so peak memory is
-        that of ``n_jobs`` spectra plus the results, whatever ``len(X)``. The
-        descriptors use this to stream meshes into ``O(k)`` numbers per mesh.
+        Each spectrum is dropped as soon as ``func`` returns (apart from the copy
+        in :data:`sklearn_gsgw.spectrum_cache` with ``cache=True``, bounded by its
+        ``max_bytes``), so peak memory is that of ``n_jobs`` spectra plus the
+        results and the cache, whatever ``len(X)``. The descriptors use this to
+        stream meshes into ``O(k)`` numbers per mesh.
 
         Parameters
         ----------
@@ -547,24 +756,109 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         func : callable or None, default=None
             Function of one :class:`Spectrum`; it must be picklable for
             process-based joblib backends (loky, dask). ``None`` returns the
-            spectra themselves (:meth:`transform`).
+            spectra themselves (:meth:`transform`). Spectra found in the cache are
+            handed to ``func`` in the calling process.
 
         Returns
         -------
         results : list, length len(X)
             ``[func(spectrum_i) for each mesh i]``, in input order.
+
+        Warns
+        -----
+        MeshRepairWarning
+            Once per mesh that ``on_invalid="repair"`` changed.
         """
         self._validate_params()
-        if isinstance(X, (TriMesh, dict, str)) or not hasattr(X, "__len__"):
-            raise TypeError(
-                f"LBOSpectrum expects a list of meshes, got {type(X).__name__}; wrap a single "
-                "mesh in a list"
+        items = self._meshes(X)
+        params = self._spectrum_params()
+        use_cache = bool(self.cache) and spectrum_cache.max_bytes > 0
+        results, repairs, pending = [None] * len(items), {}, []
+        for index, item in enumerate(items):
+            key = None
+            if use_cache:
+                item, key, name = _cache_key(item, index, params)
+                hit = None if key is None else spectrum_cache.get(key)
+                if hit is not None:
+                    hit = _renamed(hit, name or hit.name)
+                    results[index] = hit if func is None else func(hit)
+                    repairs[index] = (hit.name, hit.repair_report)
+                    continue
+            pending.append((index, item, key))
+        task = partial(_spectrum_of_item, params=params, memory=self.memory, func=func,
+                       keep_bytes=spectrum_cache.max_bytes if use_cache else 0)
+        outputs = parallel_map(task, [(index, item) for index, item, _ in pending],
+                               n_jobs=self.n_jobs, verbose=self.verbose, desc="LBO spectra")
+        for (index, _, key), (result, spectrum, report, name) in zip(pending, outputs,
+                                                                      strict=True):
+            results[index] = result
+            if spectrum is not None and key is not None:
+                spectrum_cache.put(key, spectrum, spectrum.nbytes)
+            repairs[index] = (name, report)
+        for index in sorted(repairs):
+            name, report = repairs[index]
+            if report is not None:
+                warnings.warn(_repair_message(name, report), MeshRepairWarning, stacklevel=2)
+        return results
+
+    def _spectrum_params(self) -> dict:
+        return {name: getattr(self, name) for name in
+                ("n_eigs", "mass", "laplacian", "normalize_area", "solver", "on_invalid")}
+
+    @staticmethod
+    def _meshes(X) -> list:
+        items = check_shape_list(X, who="LBOSpectrum", what="meshes")
+        for index, item in enumerate(items):
+            if isinstance(item, (Spectrum, SpectrumSummary)):
+                raise ValueError(
+                    f"X[{index}]: LBOSpectrum expects meshes, got a {type(item).__name__}; "
+                    "pass spectra straight to the descriptors"
+                )
+        return items
+
+    def set_output(self, *, transform=None):
+        """Accept an output configuration and leave the output unchanged.
+
+        The output is a list of :class:`Spectrum` objects, which no container
+        (pandas, polars) holds as columns; so, as scikit-learn documents for
+        transformers with non-array output, this is a pass-through that lets
+        ``Pipeline.set_output`` configure the steps that follow.
+
+        Parameters
+        ----------
+        transform : {"default", "pandas", "polars"} or None, default=None
+            Ignored.
+
+        Returns
+        -------
+        self
+        """
+        return self
+
+    def get_feature_names_out(self, input_features=None):
+        """The one output "column": ``["spectrum"]``.
+
+        Each row of the output is one :class:`Spectrum` object, not numbers, so
+        there are no feature names to propagate; this single name lets
+        ``pipeline[:-1].get_feature_names_out()`` reach the descriptor after this
+        step, which names its own features.
+
+        Parameters
+        ----------
+        input_features : None
+            Meshes have no input feature names; anything else raises.
+
+        Returns
+        -------
+        ndarray of str objects, shape (1,)
+        """
+        if input_features is not None:
+            raise ValueError(
+                "LBOSpectrum takes meshes, which have no input feature names; its output is "
+                "one Spectrum per mesh (named 'spectrum' here), not feature columns. Ask the "
+                "descriptor after it for feature names"
             )
-        params = {name: getattr(self, name) for name in
-                  ("n_eigs", "mass", "laplacian", "normalize_area", "solver", "on_invalid")}
-        task = partial(_spectrum_of_item, params=params, memory=self.memory, func=func)
-        return parallel_map(task, list(enumerate(X)), n_jobs=self.n_jobs, verbose=self.verbose,
-                            desc="LBO spectra")
+        return np.asarray(["spectrum"], dtype=object)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -573,5 +867,3 @@ class LBOSpectrum(TransformerMixin, BaseEstimator):
         tags.non_deterministic = False
         return tags
 
-    def _more_tags(self):
-        return {"requires_fit": False, "X_types": ["meshes"], "stateless": True}

@@ -11,6 +11,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
 import sklearn_gsgw.spectrum as spectrum_module
+from sklearn_gsgw._cache import spectrum_cache
 from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.descriptors import (
     HKS,
@@ -29,6 +30,14 @@ N_EIGS = 31
 ALL = [GSGWTransformer, GPSEmbedding, ShapeDNA, CShapeDNA, HKS, WKS, SIHKS]
 # parameters that fit short spectra (12 eigenpairs give cShape-DNA 6 distinct frequencies)
 SMALL = {CShapeDNA: {"n_frequencies": 4}}
+
+
+@pytest.fixture(autouse=True)
+def _empty_spectrum_cache():
+    """Each test starts with an empty in-memory spectrum cache (solve counts)."""
+    spectrum_cache.clear()
+    yield
+    spectrum_cache.clear()
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +131,8 @@ def test_meshes_stream_one_spectrum_at_a_time(cls):
     """Given meshes, every descriptor but SIHKS frees each spectrum once it is summarized."""
     meshes = [make_icosphere(2).with_vertices(make_icosphere(2).vertices * [1.0, 1.0, s])
               for s in (1.0, 0.9, 0.8, 0.7)]
-    estimator = cls(spectrum=_TrackingLBOSpectrum(n_eigs=16), **SMALL.get(cls, {}))
+    # (cache=False: the in-memory spectrum cache would keep every spectrum alive)
+    estimator = cls(spectrum=_TrackingLBOSpectrum(n_eigs=16, cache=False), **SMALL.get(cls, {}))
     X = estimator.fit_transform(meshes)
     most_alive = estimator.spectrum_.most_alive_
     assert most_alive == (len(meshes) if cls is SIHKS else 1)

@@ -14,12 +14,21 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
 import sklearn_gsgw.spectrum as spectrum_module
+from sklearn_gsgw._cache import spectrum_cache
 from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.descriptors import GPSEmbedding, GSGWTransformer, MixedResolutionWarning
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.spectrum import Spectrum, compute_spectrum
 
 N_EIGS = 31
+
+
+@pytest.fixture(autouse=True)
+def _empty_spectrum_cache():
+    """Each test starts with an empty in-memory spectrum cache (solve counts)."""
+    spectrum_cache.clear()
+    yield
+    spectrum_cache.clear()
 
 
 # -- naive reference, written from the issue's formulas ---------------------------------

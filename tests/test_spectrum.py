@@ -14,6 +14,7 @@ from sklearn.preprocessing import FunctionTransformer
 from sklearn.utils._param_validation import InvalidParameterError
 
 from sklearn_gsgw import solvers, spectrum
+from sklearn_gsgw._cache import spectrum_cache
 from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.mesh import TriMesh
@@ -23,6 +24,14 @@ from sklearn_gsgw.spectrum import (
     compute_spectrum,
     laplace_beltrami_operators,
 )
+
+
+@pytest.fixture(autouse=True)
+def _empty_spectrum_cache():
+    """Each test starts with an empty in-memory spectrum cache (solve counts, repeat runs)."""
+    spectrum_cache.clear()
+    yield
+    spectrum_cache.clear()
 
 
 def sphere_eigenvalues(k):
@@ -223,13 +232,14 @@ def test_map_spectra_applies_func_in_input_order_and_names_unnamed_meshes():
     assert [s.name for s in spectra][:3] == ["X[0]", "X[1]", "X[2]"]  # "mesh" means unnamed
     expected = [eigenvalue_sum(s) for s in spectra]
     assert LBOSpectrum(n_eigs=6).map_spectra(meshes, eigenvalue_sum) == expected
-    assert LBOSpectrum(n_eigs=6, n_jobs=2).map_spectra(meshes, eigenvalue_sum) == expected
+    assert LBOSpectrum(n_eigs=6, n_jobs=2, cache=False).map_spectra(
+        meshes, eigenvalue_sum) == expected
 
 
 def test_n_jobs_2_matches_sequential():
     meshes = [bumpy_sphere(3, seed=s) for s in range(3)]
-    sequential = LBOSpectrum(n_eigs=8, n_jobs=1).transform(meshes)
-    parallel = LBOSpectrum(n_eigs=8, n_jobs=2).transform(meshes)
+    sequential = LBOSpectrum(n_eigs=8, n_jobs=1, cache=False).transform(meshes)
+    parallel = LBOSpectrum(n_eigs=8, n_jobs=2, cache=False).transform(meshes)
     np.testing.assert_allclose(eigenvalues_of(parallel), eigenvalues_of(sequential), rtol=1e-12)
     for p, s in zip(parallel, sequential, strict=True):
         np.testing.assert_allclose(p.eigenvectors, s.eigenvectors, atol=1e-8)
@@ -245,7 +255,7 @@ def test_memory_cache_skips_the_eigensolve(tmp_path, monkeypatch):
         return real_solve(*args, **kwargs)
 
     monkeypatch.setattr(spectrum, "solve_eigenpairs", counting_solve)
-    est = LBOSpectrum(n_eigs=8, memory=str(tmp_path))
+    est = LBOSpectrum(n_eigs=8, memory=str(tmp_path), cache=False)  # the disk cache alone
     first = est.transform([mesh, mesh.with_vertices(mesh.vertices * 2)])
     assert len(calls) == 2
     renamed = TriMesh(mesh.vertices, mesh.faces, "another name")
@@ -253,13 +263,13 @@ def test_memory_cache_skips_the_eigensolve(tmp_path, monkeypatch):
     assert len(calls) == 2  # same content (whatever the name): no eigensolve
     assert second[0].name == "another name"
     np.testing.assert_array_equal(second[0].eigenvectors, first[0].eigenvectors)
-    LBOSpectrum(n_eigs=9, memory=Memory(tmp_path, verbose=0)).transform([mesh])
+    LBOSpectrum(n_eigs=9, memory=Memory(tmp_path, verbose=0), cache=False).transform([mesh])
     assert len(calls) == 3  # other parameters: a new entry
     moved = mesh.vertices.copy()
     moved[0, 0] += 1e-3
     est.transform([mesh.with_vertices(moved)])
     assert len(calls) == 4  # other content: a new entry
-    LBOSpectrum(n_eigs=8, memory=tmp_path).fit().transform([mesh])
+    LBOSpectrum(n_eigs=8, memory=tmp_path, cache=False).fit().transform([mesh])
     assert len(calls) == 4  # a pathlib.Path names the same cache as its string
 
 
@@ -301,7 +311,7 @@ def test_stateless_tags_and_transform_without_fit():
 
 
 def test_a_single_mesh_must_be_wrapped_in_a_list():
-    with pytest.raises(TypeError, match="list of meshes"):
+    with pytest.raises(ValueError, match="list of meshes, got a single TriMesh; wrap it"):
         LBOSpectrum().transform(make_icosphere(2))
 
 
@@ -319,8 +329,8 @@ def test_first_step_of_a_pipeline_with_memory(tmp_path):
 
 def test_deterministic_output():
     mesh = bumpy_sphere()
-    first, second = LBOSpectrum(n_eigs=10).transform([mesh]), LBOSpectrum(n_eigs=10).transform(
-        [mesh])
+    first = LBOSpectrum(n_eigs=10, cache=False).transform([mesh])
+    second = LBOSpectrum(n_eigs=10, cache=False).transform([mesh])
     np.testing.assert_array_equal(first[0].eigenvalues, second[0].eigenvalues)
     np.testing.assert_array_equal(first[0].eigenvectors, second[0].eigenvectors)
 

@@ -19,6 +19,7 @@ plus ``n_jobs`` spectra in flight, never ``N`` eigenvector matrices.
 
 from __future__ import annotations
 
+import copy
 from abc import ABCMeta, abstractmethod
 from functools import partial
 from numbers import Integral
@@ -28,7 +29,7 @@ from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ..spectrum import Spectrum, SpectrumSummary
+from ..spectrum import SETTINGS_KEYS, Spectrum, SpectrumSummary, check_shape_list
 
 __all__ = ["SpectralDescriptor", "shape_name"]
 
@@ -56,7 +57,10 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         Estimator that turns meshes into spectra when the input items are not
         all ``Spectrum`` objects; ``None`` means ``LBOSpectrum()``. It is cloned
         into ``spectrum_`` in ``fit`` (nested parameters such as
-        ``spectrum__n_eigs`` work).
+        ``spectrum__n_eigs`` work). When ``fit`` is given spectra, its ``mass``,
+        ``laplacian`` and ``normalize_area`` must be those the spectra were made
+        with (:attr:`Spectrum.settings`), and its ``n_eigs`` at least ``n_eigs_``;
+        otherwise ``fit`` raises a ``ValueError``.
 
     Attributes
     ----------
@@ -64,9 +68,19 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         Number of eigenpairs every spectrum is truncated to.
     spectrum_ : LBOSpectrum or None
         The fitted clone of ``spectrum`` when ``fit`` was given meshes; ``None`` when
-        it was given spectra (meshes passed to ``transform`` then get a fresh clone).
+        it was given spectra (meshes passed to ``transform`` are then solved with
+        ``spectrum_settings_`` and ``n_eigs_``).
+    spectrum_settings_ : dict or None
+        ``{"mass", "laplacian", "normalize_area"}`` of the training spectra
+        (:attr:`Spectrum.settings`), None when they were not recorded. Spectra
+        given to ``transform`` must match them.
     n_features_out_ : int
         Number of output features.
+
+    Notes
+    -----
+    ``transform`` and ``get_feature_names_out`` use the parameters as they were
+    when ``fit`` ran: ``set_params`` after ``fit`` takes effect at the next ``fit``.
     """
 
     _parameter_constraints: dict = {
@@ -139,13 +153,15 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         ndarray of shape (n_shapes, ``n_features_out_``)
         """
         check_is_fitted(self, "n_eigs_")
-        items = self._items(X)
+        fitted = self._fitted_view()
+        items = fitted._items(X)
         if _all_spectra(items):
-            return self._output(self._summaries(items))
+            fitted._check_settings_match(items)
+            return fitted._output(fitted._summaries(items))
         estimator = self.spectrum_
-        if estimator is None:  # fitted on spectra: meshes get a fresh spectrum estimator
-            estimator = self._spectrum_estimator().fit(items)
-        return self._output(self._mesh_summaries(items, estimator))
+        if estimator is None:  # fitted on spectra: solve the meshes as they were solved
+            estimator = fitted._transform_spectrum_estimator().fit(items)
+        return fitted._output(fitted._mesh_summaries(items, estimator))
 
     def get_feature_names_out(self, input_features=None):
         """Output feature names (``input_features`` is ignored: the inputs are shapes).
@@ -155,7 +171,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         ndarray of str objects, shape (``n_features_out_``,)
         """
         check_is_fitted(self, "n_eigs_")
-        return np.asarray(self._feature_names(), dtype=object)
+        return np.asarray(self._fitted_view()._feature_names(), dtype=object)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -169,13 +185,77 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         if _all_spectra(items):
             self.spectrum_ = None
             self._set_n_eigs(min(spectrum.n_eigs for spectrum in items))
+            self.spectrum_settings_ = _common_settings(items)
+            self._check_spectrum_param()
             summaries = self._summaries(items)
         else:
             self.spectrum_ = self._spectrum_estimator().fit(items)
             summaries = self._mesh_summaries(items, self.spectrum_, fitting=True)
+            self.spectrum_settings_ = _common_settings(summaries)
         self._fit_spectra(summaries)
         self.n_features_out_ = len(self._feature_names())
+        self._fitted_params = {
+            name: clone(value, safe=False) for name, value in self.get_params(deep=False).items()
+        }
         return summaries
+
+    def _fitted_view(self):
+        """This descriptor with the parameters it had when ``fit`` ran (a shallow copy;
+        the fitted attributes are shared)."""
+        params = getattr(self, "_fitted_params", None)
+        if params is None:
+            return self
+        view = copy.copy(self)
+        view.__dict__.update(params)
+        return view
+
+    def _check_spectrum_param(self) -> None:
+        """The ``spectrum`` estimator must make spectra like the training ones."""
+        if self.spectrum is None:
+            return
+        params = self.spectrum.get_params()
+        settings = self.spectrum_settings_ or {}
+        differ = {key: (params[key], value) for key, value in settings.items()
+                  if key in params and params[key] != value}
+        if differ:
+            described = ", ".join(f"{key}={ours!r} (the spectra: {theirs!r})"
+                                  for key, (ours, theirs) in differ.items())
+            raise ValueError(
+                f"{type(self).__name__}: the spectrum estimator disagrees with the spectra "
+                f"given to fit: {described}; meshes given to transform would be solved "
+                "differently. Make the spectra with this estimator, or pass spectrum=None"
+            )
+        if "n_eigs" in params and params["n_eigs"] < self.n_eigs_:
+            raise ValueError(
+                f"{type(self).__name__}: the spectrum estimator computes "
+                f"n_eigs={params['n_eigs']} eigenpairs, fewer than the {self.n_eigs_} used "
+                "(n_eigs_); raise spectrum__n_eigs or lower n_eigs"
+            )
+
+    def _check_settings_match(self, items: list) -> None:
+        """Spectra given to ``transform`` must be made as the training ones."""
+        expected = getattr(self, "spectrum_settings_", None)
+        if expected is None:
+            return
+        for position, item in enumerate(items):
+            settings = getattr(item, "settings", None)
+            if settings is not None and settings != expected:
+                raise ValueError(
+                    f"{shape_name(item, position)}: the spectrum was computed with {settings}, "
+                    f"but {type(self).__name__} was fitted on spectra computed with "
+                    f"{expected}; the descriptors would not be comparable"
+                )
+
+    def _transform_spectrum_estimator(self):
+        """For meshes given after a fit on spectra: the ``spectrum`` estimator (or
+        ``LBOSpectrum()``) set to the training spectra's settings and ``n_eigs_``."""
+        estimator = self._spectrum_estimator()
+        params = estimator.get_params()
+        updates = {key: value for key, value in (self.spectrum_settings_ or {}).items()
+                   if key in params}
+        if "n_eigs" in params:
+            updates["n_eigs"] = self.n_eigs_
+        return estimator.set_params(**updates)
 
     def _set_n_eigs(self, available: int) -> None:
         self.n_eigs_ = int(available if self.n_eigs is None else self.n_eigs)
@@ -185,30 +265,8 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
                 f"got n_eigs={self.n_eigs_}"
             )
 
-    @staticmethod
-    def _items(X) -> list:
-        if hasattr(X, "columns"):  # iterating a DataFrame gives its column names
-            raise ValueError(
-                "expected a list of spectra or meshes, got a table; pass one column, "
-                "e.g. table['mesh'].tolist()"
-            )
-        if isinstance(X, (Spectrum, SpectrumSummary, str, bytes, dict)) or hasattr(X, "vertices"):
-            raise ValueError(
-                f"expected a list of spectra or meshes, got a single {type(X).__name__}; "
-                "wrap it in a list"
-            )
-        if isinstance(X, np.ndarray) and X.dtype != object:
-            raise ValueError(
-                f"expected a list of spectra or meshes, got a numeric array of shape {X.shape}"
-            )
-        try:
-            items = list(X)
-        except TypeError:
-            raise ValueError(
-                f"expected a list of spectra or meshes, got {type(X).__name__}"
-            ) from None
-        if not items:
-            raise ValueError("expected a non-empty list of spectra or meshes, got an empty one")
+    def _items(self, X) -> list:
+        items = check_shape_list(X, who=type(self).__name__, what="spectra or meshes")
         spectra_given = [i for i, item in enumerate(items) if isinstance(item, _SPECTRA)]
         if spectra_given and len(spectra_given) < len(items):
             raise ValueError(
@@ -279,6 +337,25 @@ _SPECTRA = (Spectrum, SpectrumSummary)
 
 def _all_spectra(items: list) -> bool:
     return isinstance(items[0], _SPECTRA)  # _items has rejected mixed lists
+
+
+def _common_settings(spectra: list) -> dict | None:
+    """The :attr:`Spectrum.settings` shared by ``spectra`` (those not recorded are
+    skipped); None when none is recorded; a ValueError when two differ."""
+    common, first = None, None
+    for position, spectrum in enumerate(spectra):
+        settings = getattr(spectrum, "settings", None)
+        if settings is None:
+            continue
+        if common is None:
+            common, first = settings, position
+        elif settings != common:
+            raise ValueError(
+                f"{shape_name(spectrum, position)}: the spectrum was computed with {settings}, "
+                f"but {shape_name(spectra[first], first)} with {common}; spectra made with "
+                f"different {', '.join(SETTINGS_KEYS)} do not compare"
+            )
+    return None if common is None else dict(common)
 
 
 def _summary_of(descriptor: SpectralDescriptor, n_eigs: int, spectrum: Spectrum):

@@ -49,7 +49,7 @@ class GPSEmbedding(SpectralDescriptor):
     }
     _min_eigs = 2
 
-    def __init__(self, n_components=None, spectrum=None, n_eigs=None):
+    def __init__(self, *, n_components=None, spectrum=None, n_eigs=None):
         self.n_components = n_components
         self.spectrum = spectrum
         self.n_eigs = n_eigs

@@ -113,7 +113,7 @@ class GSGWTransformer(SpectralDescriptor):
     }
     _min_eigs = 2
 
-    def __init__(self, resolution=30, n_eigs=None, weighting="seed", kernel="mexican_hat",
+    def __init__(self, *, resolution=30, n_eigs=None, weighting="seed", kernel="mexican_hat",
                  lpfactor=20, spectrum=None):
         self.resolution = resolution
         self.n_eigs = n_eigs
@@ -145,8 +145,9 @@ class GSGWTransformer(SpectralDescriptor):
     def local_signatures(self, spectrum: Spectrum) -> np.ndarray:
         """Per-vertex signatures ``s_j`` as rows: ``S^T`` of shape (m, p).
 
-        ``S^T[j] = w_j * (phi(j)**2 @ K)``. Uses ``n_eigs_`` once fitted, else
-        ``n_eigs`` (or all eigenpairs of ``spectrum`` when ``None``).
+        ``S^T[j] = w_j * (phi(j)**2 @ K)``. Once fitted, uses ``n_eigs_`` and the
+        parameters of ``fit``; else ``n_eigs`` (or all eigenpairs of ``spectrum`` when
+        ``None``).
 
         Parameters
         ----------
@@ -162,10 +163,11 @@ class GSGWTransformer(SpectralDescriptor):
                 f"local_signatures expects a Spectrum, got {type(spectrum).__name__}; "
                 "compute one with LBOSpectrum().transform([mesh])[0]"
             )
-        n_eigs = getattr(self, "n_eigs_", None) or self.n_eigs or spectrum.n_eigs
-        spectrum = self._prepare(spectrum, 0, n_eigs)
-        K = self._kernel_matrix(spectrum, 0)
-        weights = self._vertex_weights(spectrum.vertex_areas)
+        fitted = self._fitted_view()  # the parameters of fit, once fitted
+        n_eigs = getattr(fitted, "n_eigs_", None) or fitted.n_eigs or spectrum.n_eigs
+        spectrum = fitted._prepare(spectrum, 0, n_eigs)
+        K = fitted._kernel_matrix(spectrum, 0)
+        weights = fitted._vertex_weights(spectrum.vertex_areas)
         return weights[:, None] * (np.square(spectrum.eigenvectors) @ K)
 
     def _vertex_weights(self, areas: np.ndarray) -> np.ndarray:

@@ -59,7 +59,7 @@ class HKS(SpectralDescriptor):
     }
     _min_eigs = 2
 
-    def __init__(self, n_times=100, times=None, n_eigs=None, spectrum=None):
+    def __init__(self, *, n_times=100, times=None, n_eigs=None, spectrum=None):
         self.n_times = n_times
         self.times = times
         self.n_eigs = n_eigs
@@ -133,7 +133,7 @@ class SIHKS(SpectralDescriptor):
     }
     _min_eigs = 2
 
-    def __init__(self, alpha=2.0, tau_step=1 / 16, taus=None, n_frequencies=6, n_eigs=None,
+    def __init__(self, *, alpha=2.0, tau_step=1 / 16, taus=None, n_frequencies=6, n_eigs=None,
                  spectrum=None):
         self.alpha = alpha
         self.tau_step = tau_step

@@ -50,7 +50,7 @@ class ShapeDNA(SpectralDescriptor):
     }
     _min_eigs = 2
 
-    def __init__(self, n_eigs=None, normalization="area", reweight=False, spectrum=None):
+    def __init__(self, *, n_eigs=None, normalization="area", reweight=False, spectrum=None):
         self.n_eigs = n_eigs
         self.normalization = normalization
         self.reweight = reweight
@@ -123,7 +123,7 @@ class CShapeDNA(SpectralDescriptor):
     }
     _min_eigs = 3
 
-    def __init__(self, n_frequencies=10, n_eigs=None, spectrum=None):
+    def __init__(self, *, n_frequencies=10, n_eigs=None, spectrum=None):
         self.n_frequencies = n_frequencies
         self.n_eigs = n_eigs
         self.spectrum = spectrum

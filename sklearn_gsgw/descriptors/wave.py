@@ -72,7 +72,7 @@ class WKS(SpectralDescriptor):
     }
     _min_eigs = 2
 
-    def __init__(self, n_energies=100, energies=None, sigma_factor=6.0, n_eigs=None,
+    def __init__(self, *, n_energies=100, energies=None, sigma_factor=6.0, n_eigs=None,
                  spectrum=None):
         self.n_energies = n_energies
         self.energies = energies
