@@ -773,17 +773,20 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         items = self._meshes(X)
         params = self._spectrum_params()
         use_cache = bool(self.cache) and spectrum_cache.max_bytes > 0
-        results, repairs, pending = [None] * len(items), {}, []
+        results, repairs, pending, repeats, pending_keys = [None] * len(items), {}, [], [], set()
         for index, item in enumerate(items):
-            key = None
+            key = name = None
             if use_cache:
                 item, key, name = _cache_key(item, index, params)
+                if key in pending_keys:  # a repeat within X: solved once, below
+                    repeats.append((index, item, key, name))
+                    continue
                 hit = None if key is None else spectrum_cache.get(key)
                 if hit is not None:
-                    hit = _renamed(hit, name or hit.name)
-                    results[index] = hit if func is None else func(hit)
-                    repairs[index] = (hit.name, hit.repair_report)
+                    self._take(_renamed(hit, name or hit.name), index, func, results, repairs)
                     continue
+                if key is not None:
+                    pending_keys.add(key)
             pending.append((index, item, key))
         task = partial(_spectrum_of_item, params=params, memory=self.memory, func=func,
                        keep_bytes=spectrum_cache.max_bytes if use_cache else 0)
@@ -795,11 +798,24 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
             if spectrum is not None and key is not None:
                 spectrum_cache.put(key, spectrum, spectrum.nbytes)
             repairs[index] = (name, report)
+        for index, item, key, name in repeats:
+            hit = spectrum_cache.get(key)
+            if hit is None:  # too large for the cache: solve it again
+                result, _, report, name = task((index, item))
+                results[index], repairs[index] = result, (name, report)
+            else:
+                self._take(_renamed(hit, name or hit.name), index, func, results, repairs)
         for index in sorted(repairs):
             name, report = repairs[index]
             if report is not None:
                 warnings.warn(_repair_message(name, report), MeshRepairWarning, stacklevel=2)
         return results
+
+    @staticmethod
+    def _take(spectrum, index, func, results, repairs) -> None:
+        """File a spectrum found in the cache: its result and its repair report."""
+        results[index] = spectrum if func is None else func(spectrum)
+        repairs[index] = (spectrum.name, spectrum.repair_report)
 
     def _spectrum_params(self) -> dict:
         return {name: getattr(self, name) for name in

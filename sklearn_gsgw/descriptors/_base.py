@@ -267,11 +267,14 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
 
     def _items(self, X) -> list:
         items = check_shape_list(X, who=type(self).__name__, what="spectra or meshes")
-        spectra_given = [i for i, item in enumerate(items) if isinstance(item, _SPECTRA)]
-        if spectra_given and len(spectra_given) < len(items):
+        first_is_spectrum = isinstance(items[0], _SPECTRA)
+        odd = next((i for i, item in enumerate(items)
+                    if isinstance(item, _SPECTRA) != first_is_spectrum), None)
+        if odd is not None:
             raise ValueError(
-                f"X[{spectra_given[0]}]: the input mixes spectra (or their summaries) and "
-                "meshes; pass a list of one kind"
+                f"X[{odd}]: the input mixes spectra (or their summaries) and meshes "
+                f"(X[0] is a {type(items[0]).__name__}, X[{odd}] a {type(items[odd]).__name__}); "
+                "pass a list of one kind"
             )
         return items
 
