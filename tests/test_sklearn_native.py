@@ -397,7 +397,8 @@ def test_repair_warns_per_mesh_and_the_spectrum_keeps_the_report(n_jobs):
     assert len(messages) == 2
     assert messages[0].startswith("dup: the mesh was repaired") and "642 vertices" in messages[0]
     assert messages[1].startswith("X[2]: the mesh was repaired")
-    assert all("5 duplicate vertices merged" in m or "merged" in m for m in messages)
+    assert all(": 5 duplicate vertices merged (now 642 vertices, 1280 triangles)" in m
+               for m in messages)
     spec = spectra[0]
     assert spec.n_vertices == 642 and spec.repair_report is not None
     vertex_map = spec.repair_report.vertex_map
