@@ -28,8 +28,11 @@ _EXPORTS = {
     "repair_mesh": "mesh",
     # spectrum
     "Spectrum": "spectrum",
+    "SpectrumSummary": "spectrum",
     "LBOSpectrum": "spectrum",
+    "MeshRepairWarning": "spectrum",
     "compute_spectrum": "spectrum",
+    "spectrum_cache": "_cache",
     # descriptors
     "GSGWTransformer": "descriptors",
     "GPSEmbedding": "descriptors",
