@@ -19,11 +19,11 @@ import numpy as np
 def main() -> None:
     root = Path(__file__).resolve().parents[1]
     sys.path.insert(0, str(root))
-    import sklearn_gsgw
     from sklearn.decomposition import PCA
     from sklearn.model_selection import GridSearchCV
     from sklearn.pipeline import Pipeline
 
+    import sklearn_gsgw
     from sklearn_gsgw import (
         GroupShapeTest,
         GSGWTransformer,

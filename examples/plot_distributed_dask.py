@@ -34,8 +34,12 @@ N_EIGS = 31
 
 
 def spectra_and_gsgw(meshes):
-    """Spectra of every mesh (all joblib workers), then their normalized GSGW."""
-    spectra = LBOSpectrum(n_eigs=N_EIGS, n_jobs=-1).fit_transform(meshes)
+    """Spectra of every mesh (all joblib workers), then their normalized GSGW.
+
+    ``cache=False``: the serial run would otherwise leave every spectrum in the
+    in-memory spectrum cache, and the distributed run would solve nothing.
+    """
+    spectra = LBOSpectrum(n_eigs=N_EIGS, n_jobs=-1, cache=False).fit_transform(meshes)
     gsgw = GSGWTransformer(resolution=30, weighting="normalized").fit_transform(spectra)
     return spectra, gsgw
 
@@ -105,7 +109,9 @@ if __name__ == "__main__":
 #
 # Every worker needs sklearn-gsgw installed (the same version), and mesh *paths* in the
 # table must be readable on the workers (a shared file system), since meshes given as paths
-# are read where they are solved. Meshes held in memory are shipped with the tasks.
+# are read where they are solved. Meshes held in memory are shipped with the tasks. The
+# in-memory spectrum cache (``cache=True``, the default) lives in the calling process: it
+# reads a path's bytes there to key it, and a path it cannot read is simply not cached.
 #
 # Ray's joblib backend works the same way::
 #

@@ -38,7 +38,11 @@ from sklearn_gsgw.descriptors import (
     ShapeDNA,
 )
 from sklearn_gsgw.spectrum import LBOSpectrum, Spectrum
-from sklearn_gsgw.study import RankCappedPCA
+
+try:  # moving next to the statistics (issue #13's layout step)
+    from sklearn_gsgw.stats import RankCappedPCA
+except ImportError:
+    from sklearn_gsgw.study import RankCappedPCA
 
 N_EIGS = 12
 DESCRIPTORS = [
