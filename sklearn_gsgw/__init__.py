@@ -32,7 +32,7 @@ _EXPORTS = {
     "LBOSpectrum": "spectrum",
     "MeshRepairWarning": "spectrum",
     "compute_spectrum": "spectrum",
-    "spectrum_cache": "_cache",
+    "spectrum_cache": "spectrum",
     # descriptors
     "GSGWTransformer": "descriptors",
     "GPSEmbedding": "descriptors",

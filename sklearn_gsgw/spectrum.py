@@ -23,7 +23,7 @@ import scipy.sparse as sp
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
 from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 
-from ._cache import cached, file_digest, mesh_digest, spectrum_cache
+from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_cache
 from ._parallel import parallel_map
 from .mesh import TriMesh, enclosed_volume
 from .solvers import SOLVERS, _small_pages, solve_eigenpairs
@@ -32,10 +32,12 @@ __all__ = [
     "MeshRepairWarning",
     "SETTINGS_KEYS",
     "Spectrum",
+    "SpectrumCache",
     "SpectrumSummary",
     "LBOSpectrum",
     "compute_spectrum",
     "laplace_beltrami_operators",
+    "spectrum_cache",
 ]
 
 MASS_TYPES = {
