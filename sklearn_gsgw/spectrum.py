@@ -740,7 +740,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         held at once. When only a reduction of each spectrum is needed (a global
         descriptor), :meth:`map_spectra` keeps just the reductions.
         """
-        return self.map_spectra(X)
+        return self._map_spectra(X, None)
 
     def map_spectra(self, X, func=None):
         """Compute the spectrum of each mesh and hand it to ``func`` in the worker.
@@ -771,6 +771,10 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         MeshRepairWarning
             Once per mesh that ``on_invalid="repair"`` changed.
         """
+        return self._map_spectra(X, func)
+
+    def _map_spectra(self, X, func):
+        """:meth:`map_spectra`, called by the public methods (warnings point at their caller)."""
         self._validate_params()
         items = self._meshes(X)
         params = self._spectrum_params()
@@ -810,7 +814,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         for index in sorted(repairs):
             name, report = repairs[index]
             if report is not None:
-                warnings.warn(_repair_message(name, report), MeshRepairWarning, stacklevel=2)
+                warnings.warn(_repair_message(name, report), MeshRepairWarning, stacklevel=3)
         return results
 
     @staticmethod
