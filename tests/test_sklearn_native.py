@@ -471,3 +471,26 @@ def test_unit_area_keeps_the_repair_report():
     unit = spec.unit_area()
     assert unit.repair_report is spec.repair_report
     np.testing.assert_allclose(unit.eigenvalues, spec.eigenvalues * spec.total_area, rtol=1e-14)
+
+
+def test_spectra_solved_by_workers_are_cached_in_the_caller():
+    meshes, _ = ellipsoids(3)
+    lbo = LBOSpectrum(n_eigs=6, n_jobs=2)
+    first = lbo.transform(meshes)
+    assert spectrum_cache.info()["entries"] == 3 and spectrum_cache.info()["hits"] == 0
+    again = lbo.transform(meshes)
+    assert spectrum_cache.info()["hits"] == 3
+    assert all(a is b for a, b in zip(first, again, strict=True))
+
+
+def test_descriptors_streaming_meshes_reuse_cached_spectra(monkeypatch):
+    counter = SolveCounter(monkeypatch)
+    meshes, _ = ellipsoids(4)
+    gsgw = GSGWTransformer(resolution=3, spectrum=LBOSpectrum(n_eigs=10))
+    X = gsgw.fit_transform(meshes)
+    assert counter.calls == 4
+    np.testing.assert_array_equal(gsgw.transform(meshes), X)
+    np.testing.assert_allclose(HKS(spectrum=LBOSpectrum(n_eigs=10)).fit_transform(meshes),
+                               HKS().fit_transform(LBOSpectrum(n_eigs=10).transform(meshes)),
+                               rtol=1e-12)
+    assert counter.calls == 4
