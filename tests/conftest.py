@@ -49,3 +49,14 @@ def sphere2562():
 def sphere642():
     """Unit icosphere with 642 vertices."""
     return make_icosphere(3)
+
+
+@pytest.fixture(autouse=True)
+def _empty_spectrum_cache():
+    """Each test starts and ends with an empty in-memory spectrum cache, so that solve
+    counts and timings of one test do not depend on the tests before it."""
+    from sklearn_gsgw import spectrum_cache
+
+    spectrum_cache.clear()
+    yield
+    spectrum_cache.clear()
