@@ -6,27 +6,36 @@ meshes calls :func:`as_mesh` on each item, then :func:`sklearn_gsgw.mesh.check_m
 =========================  ==========================================================
 extension                  reader
 =========================  ==========================================================
-``.stl`` (ascii, binary)   libigl ``read_triangle_mesh``; exact duplicate corners merged
-``.obj``, ``.off``         libigl ``read_triangle_mesh`` (polygons fan-triangulated)
+``.stl`` (ascii, binary)   :mod:`.stl`; exact duplicate corners merged
+``.obj``                   :mod:`.obj` (polygons fan-triangulated)
+``.off``                   :mod:`.off` (polygons fan-triangulated)
 ``.ply``                   :mod:`.ply` (ascii, binary little/big endian)
 ``.vtk`` (POLYDATA)        :mod:`.vtk_legacy` (ascii, binary; file versions 4.2 and 5.1)
 ``.vtp``                   :mod:`.vtk_xml` (ascii, base64, zlib/lzma, appended raw)
 ``.iv`` (VRML 1.0)         :mod:`.inventor`
 =========================  ==========================================================
+
+Every reader is plain Python and numpy (no reader can crash the interpreter), compares
+each count a file declares with the data it holds before allocating from it, and raises
+a ``ValueError`` whose message starts with the file name.
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
 
 from ..mesh import TriMesh
 from ._polygons import fan_triangulate
-from .igl_formats import read_obj, read_off, read_stl
 from .inventor import read_inventor
+from .obj import read_obj
+from .off import read_off
 from .ply import read_ply
+from .stl import read_stl
 from .vtk_legacy import read_vtk_legacy
 from .vtk_xml import read_vtk_xml
 
@@ -37,19 +46,15 @@ class MeshFileNotFoundError(FileNotFoundError, ValueError):
     """A mesh path that does not exist (both a FileNotFoundError and a ValueError)."""
 
 
-def _from_bytes(read):
-    return lambda data, path, name: read(data, name)
-
-
-# extension -> reader(file bytes, path, name) -> (vertices, faces); libigl reads the path
+# extension -> reader(file bytes, name) -> (vertices, faces)
 _READERS = {
     ".stl": read_stl,
     ".obj": read_obj,
     ".off": read_off,
-    ".ply": _from_bytes(read_ply),
-    ".vtk": _from_bytes(read_vtk_legacy),
-    ".vtp": _from_bytes(read_vtk_xml),
-    ".iv": _from_bytes(read_inventor),
+    ".ply": read_ply,
+    ".vtk": read_vtk_legacy,
+    ".vtp": read_vtk_xml,
+    ".iv": read_inventor,
 }
 SUPPORTED_FORMATS = tuple(_READERS)
 
@@ -75,7 +80,10 @@ def load_mesh(path) -> TriMesh:
     ValueError
         Naming the file, for an unknown extension or an unreadable, truncated or
         malformed file. A missing file raises :class:`MeshFileNotFoundError`, which
-        is both a ``FileNotFoundError`` and a ``ValueError``.
+        is both a ``FileNotFoundError`` and a ``ValueError``; so is a symbolic link
+        whose target is missing. A symbolic link loop is a ``ValueError`` that says so.
+        Running out of memory (``MemoryError``, ``OverflowError``) while reading becomes a
+        ``ValueError`` naming the file and its size.
     """
     path = Path(os.fspath(path))
     name = path.name
@@ -84,18 +92,42 @@ def load_mesh(path) -> TriMesh:
         known = ", ".join(SUPPORTED_FORMATS)
         raise ValueError(f"{name}: unknown mesh format {path.suffix or '(none)'!r}; "
                          f"supported: {known}")
-    if not path.exists():
-        raise MeshFileNotFoundError(f"{name}: no such file: {path}")
-    if not path.is_file():
-        raise ValueError(f"{name}: not a regular file: {path}")
+    _check_path(path, name)
     try:
         data = path.read_bytes()
     except OSError as exc:
         raise ValueError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
+    except MemoryError:
+        raise ValueError(f"{name}: the file is too large to read into memory") from None
     if not data.strip():
         raise ValueError(f"{name}: the file is empty")
-    vertices, faces = _READERS[suffix](data, path, name)
-    return TriMesh(vertices, faces, name)
+    try:
+        vertices, faces = _READERS[suffix](data, name)
+        return TriMesh(vertices, faces, name)
+    except (MemoryError, OverflowError) as exc:
+        raise ValueError(
+            f"{name}: reading the file ({len(data)} bytes) needs more memory than is "
+            f"available ({type(exc).__name__}); its declared sizes may be corrupt"
+        ) from None
+
+
+def _check_path(path: Path, name: str) -> None:
+    """A regular file, or the reason it is not (missing, a broken link, a link loop)."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        if os.path.islink(path):
+            raise MeshFileNotFoundError(
+                f"{name}: broken symbolic link: {path} -> {os.readlink(path)} does not exist"
+            ) from None
+        raise MeshFileNotFoundError(f"{name}: no such file: {path}") from None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ValueError(f"{name}: symbolic link loop: {path} never resolves to a "
+                             "file") from None
+        raise ValueError(f"{name}: cannot access the file ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{name}: not a regular file: {path}")
 
 
 def as_mesh(obj, *, name: str | None = None) -> TriMesh:

@@ -1,4 +1,5 @@
-"""Shared helpers of the readers: polygon and strip triangulation, strict number parsing."""
+"""Shared helpers of the readers: polygon and strip triangulation, strict number parsing,
+and the checks every text format shares (line numbers, a file cut inside its last number)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,30 @@ def parse_numbers(tokens, dtype, name: str, what: str) -> np.ndarray:
             f"{name}: {what}: {bad[:40].decode(errors='replace')!r} is not a number "
             f"(truncated or malformed file?)"
         ) from None
+
+
+def line_number(data: bytes, position: int) -> int:
+    """1-based number of the line of ``data`` that holds byte ``position``."""
+    return data.count(b"\n", 0, position) + 1
+
+
+def check_text_end(data: bytes, name: str) -> None:
+    """Refuse a text mesh file that ends inside a number.
+
+    Every writer ends its last line with a newline; a file whose last byte is part
+    of a number (a digit, ``.``, ``e``, a sign) was most likely cut while being
+    written or copied, and its last value may be a prefix of the real one (``12``
+    of ``125``), which no count can reveal.
+    """
+    if data[-1:] in _NUMBER_END:
+        raise ValueError(
+            f"{name}: the file ends inside a number on line "
+            f"{line_number(data, len(data) - 1)} (truncated file?); a complete file "
+            "ends with a newline: add one if nothing is missing"
+        )
+
+
+_NUMBER_END = frozenset(bytes([c]) for c in b"0123456789.+-eE")
 
 
 def _is_number(token: bytes, dtype) -> bool:

@@ -1,0 +1,100 @@
+"""Reader for STL files (``.stl``), binary and ascii.
+
+Written in Python (libigl's reader prints its errors on stdout and takes a binary file
+at its word). STL stores three corners per triangle; exact duplicate corners are merged
+in order of first appearance, which gives back the shared vertices of the mesh that was
+written.
+
+- **Binary**: an 80-byte header, a uint32 triangle count ``n`` and 50 bytes per
+  triangle (normal, three corners as float32, a uint16 attribute), so the file has
+  exactly ``84 + 50 n`` bytes. A file of that size is binary, whatever its header says
+  (some writers start the header with ``solid``).
+- **Ascii**: ``solid`` ... ``facet normal nx ny nz outer loop vertex x y z`` (three
+  times) ``endloop endfacet`` ... ``endsolid``. Each facet must have exactly three
+  vertices and the file must end with ``endsolid``.
+
+Anything else, in particular a binary file whose size is not ``84 + 50 n`` (truncated,
+or with more triangles than its count), is refused.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ._polygons import line_number, merge_exact_duplicates, parse_numbers
+
+__all__ = ["read_stl"]
+
+_RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+_NUMBER = rb"(\S+)"
+_FACET = re.compile(
+    rb"\bfacet\s+normal\s+\S+\s+\S+\s+\S+\s+outer\s+loop\s+"
+    + rb"\s+".join([rb"vertex\s+" + rb"\s+".join([_NUMBER] * 3)] * 3)
+    + rb"\s+endloop\s+endfacet\b",
+    re.IGNORECASE,
+)
+_FACET_START = re.compile(rb"\bfacet\b", re.IGNORECASE)
+
+
+def _binary_count(data: bytes):
+    return int(np.frombuffer(data, "<u4", 1, 80)[0]) if len(data) >= 84 else None
+
+
+def _is_ascii(data: bytes) -> bool:
+    head = data[:1024].lstrip()
+    return head[:5].lower() == b"solid" and (b"facet" in head.lower()
+                                            or b"endsolid" in head.lower())
+
+
+def _read_binary(data: bytes, name: str):
+    n = _binary_count(data)
+    if n is None:
+        raise ValueError(f"{name}: too short for a binary STL ({len(data)} bytes, the header "
+                         "alone has 84)")
+    expected = 84 + 50 * n
+    if len(data) != expected:
+        what = ("truncated file?" if len(data) < expected
+                else "trailing data, or a count lower than the data")
+        raise ValueError(
+            f"{name}: not a valid STL file: its binary header declares {n} triangles "
+            f"({expected} bytes) but the file has {len(data)} bytes ({what})"
+        )
+    if n == 0:
+        raise ValueError(f"{name}: the binary STL declares 0 triangles: no surface")
+    corners = np.frombuffer(data, _RECORD, n, 84)["corners"].reshape(-1, 3)
+    return corners.astype(np.float64)
+
+
+def _read_ascii(data: bytes, name: str):
+    tail = data[-1024:].rstrip().lower()
+    if not re.search(rb"\bendsolid\b[^\n]*\Z", tail):
+        raise ValueError(f"{name}: ascii STL does not end with 'endsolid' (truncated file?)")
+    starts = [m.start() for m in _FACET_START.finditer(data)]
+    facets = list(_FACET.finditer(data))
+    if len(facets) != len(starts):
+        matched = {m.start() for m in facets}
+        bad = next(s for s in starts if s not in matched)
+        raise ValueError(
+            f"{name}: line {line_number(data, bad)}: malformed facet (a facet is 'facet normal "
+            "nx ny nz outer loop', exactly 3 'vertex x y z' lines, 'endloop endfacet')"
+        )
+    if not facets:
+        raise ValueError(f"{name}: ascii STL has no facets: no surface")
+    tokens = [t for m in facets for t in m.groups()]
+    return parse_numbers(tokens, np.float64, name, "STL vertex").reshape(-1, 3)
+
+
+def read_stl(data: bytes, name: str):
+    """Parse a binary or ascii STL; return ``(vertices (m, 3), faces (n, 3))`` with
+    duplicate corners merged."""
+    n = _binary_count(data)
+    if n is not None and len(data) == 84 + 50 * n:
+        corners = _read_binary(data, name)
+    elif _is_ascii(data):
+        corners = _read_ascii(data, name)
+    else:
+        corners = _read_binary(data, name)
+    faces = np.arange(len(corners), dtype=np.int64).reshape(-1, 3)
+    return merge_exact_duplicates(corners, faces)
