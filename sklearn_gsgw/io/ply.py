@@ -7,13 +7,19 @@ properties of the ``vertex`` element; faces are the ``vertex_indices`` (or
 ``vertex_index``) list of the ``face`` element, fan-triangulated. Other elements and
 properties are skipped. Element blocks with a constant list length (the usual
 all-triangle mesh) are decoded by numpy in one step.
+
+Declared element counts are compared with the data: before anything is allocated, an
+element must fit in what is left of the file (each item takes at least its scalars and
+list counts), and after the last element nothing but a line end may follow (data left
+over means a count lower than the data). An ascii file that ends inside a number is
+refused as truncated.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._polygons import fan_triangulate, parse_numbers
+from ._polygons import check_text_end, fan_triangulate, parse_numbers
 
 __all__ = ["read_ply"]
 
@@ -89,6 +95,15 @@ class _AsciiBody(_Body):
         self.values = parse_numbers(data.split(), np.float64, name, "PLY data")
         self.pos, self.name = 0, name
 
+    def check_fits(self, element: _Element) -> None:
+        """Each item takes at least one value per property."""
+        if element.count * len(element.properties) > len(self.values) - self.pos:
+            raise _truncated(self.name, element)
+
+    def leftover(self) -> str | None:
+        extra = len(self.values) - self.pos
+        return f"{extra} values" if extra else None
+
     def read(self, element: _Element) -> dict:
         n_props = len(element.properties)
         if not element.has_lists:
@@ -129,6 +144,16 @@ class _AsciiBody(_Body):
 class _BinaryBody(_Body):
     def __init__(self, data: bytes, order: str, name: str):
         self.data, self.order, self.pos, self.name = data, order, 0, name
+
+    def check_fits(self, element: _Element) -> None:
+        """Each item takes at least its scalars and its list counts."""
+        least = sum((p[2] or p[1]).itemsize for p in element.properties)
+        if element.count * least > len(self.data) - self.pos:
+            raise _truncated(self.name, element)
+
+    def leftover(self) -> str | None:
+        extra = self.data[self.pos:]
+        return f"{len(extra)} bytes" if extra not in (b"", b"\n", b"\r\n") else None
 
     def _dtype(self, dtype: np.dtype) -> np.dtype:
         return dtype.newbyteorder(self.order)
@@ -199,6 +224,12 @@ class _BinaryBody(_Body):
         return values
 
 
+def _truncated(name: str, element: _Element) -> ValueError:
+    return ValueError(
+        f"{name}: PLY data is truncated in element '{element.name}' ({element.count} declared)"
+    )
+
+
 def _column(values):
     """A scalar property as an array; a list property as a list of per-item arrays."""
     if values and isinstance(values[0], np.ndarray):
@@ -229,12 +260,14 @@ def read_ply(data: bytes, name: str):
     fmt, elements, body_start = _parse_header(data, name)
     body = data[body_start:]
     if fmt == "ascii":
+        check_text_end(data, name)
         reader = _AsciiBody(body, name)
     else:
         reader = _BinaryBody(body, "<" if fmt == "binary_little_endian" else ">", name)
     vertices = faces = None
     for element in elements:
-        columns = reader.read(element)
+        reader.check_fits(element)
+        columns = reader.read(element) if element.properties else {}
         if element.name == "vertex":
             missing = [c for c in "xyz" if c not in columns]
             if missing:
@@ -247,4 +280,11 @@ def read_ply(data: bytes, name: str):
             faces = _faces(columns[key], name)
     if vertices is None or faces is None:
         raise ValueError(f"{name}: PLY file has no vertex or no face element")
+    extra = reader.leftover()
+    if extra:
+        counts = ", ".join(f"{e.count} {e.name}" for e in elements)
+        raise ValueError(
+            f"{name}: {extra} of data follow the declared elements ({counts}): "
+            "a count lower than the data, or trailing garbage"
+        )
     return vertices, faces

@@ -8,7 +8,7 @@ cell lists) and 5.x (``POLYGONS n_offsets n_connectivity`` followed by ``OFFSETS
 are fan-triangulated and ``TRIANGLE_STRIPS`` converted to triangles; ``VERTICES`` and
 ``LINES`` are skipped, as are ``FIELD`` arrays and ``METADATA`` blocks of the dataset
 section. Everything from ``POINT_DATA``/``CELL_DATA`` on holds attributes, not geometry,
-and is not read.
+and is not read. An ascii file that ends inside a number is refused as truncated.
 """
 
 from __future__ import annotations
@@ -17,7 +17,13 @@ import re
 
 import numpy as np
 
-from ._polygons import counts_to_offsets, fan_triangulate, parse_numbers, strip_triangulate
+from ._polygons import (
+    check_text_end,
+    counts_to_offsets,
+    fan_triangulate,
+    parse_numbers,
+    strip_triangulate,
+)
 
 __all__ = ["read_vtk_legacy"]
 
@@ -187,6 +193,8 @@ def read_vtk_legacy(data: bytes, name: str):
     """Parse a legacy VTK POLYDATA file; return ``(vertices (m, 3), faces (n, 3))``."""
     cursor = _Cursor(data, name)
     major, _ = _read_header(cursor)
+    if not cursor.binary:
+        check_text_end(data, name)
     modern = major >= 5
     points, triangles = None, []
     while (line := cursor.line()) is not None:

@@ -14,6 +14,13 @@ and the ``Polys`` (and ``Strips``) ``connectivity``/``offsets`` arrays of every
 
 Byte order follows the file's ``byte_order``. Pieces are concatenated; an index past its
 own piece's points becomes -1, which validation reports as out of range.
+
+Sizes are checked before memory is spent on them: every array must hold exactly the
+number of values its piece declares (``3 NumberOfPoints`` coordinates,
+``NumberOfPolys`` offsets, as many corners as the last offset), a compressed array's
+block header must declare that many bytes and at most :data:`MAX_INFLATION` times its
+compressed size, and each block is inflated incrementally up to its declared size, never
+past it. Entity declarations (``<!ENTITY``), which VTK never writes, are refused.
 """
 
 from __future__ import annotations
@@ -35,9 +42,13 @@ _TYPES = {
     "UInt32": "u4", "Int64": "i8", "UInt64": "u8", "Float32": "f4", "Float64": "f8",
 }
 _DECOMPRESSORS = {
-    "vtkZLibDataCompressor": zlib.decompress,
-    "vtkLZMADataCompressor": lzma.decompress,
+    "vtkZLibDataCompressor": zlib.decompressobj,
+    "vtkLZMADataCompressor": lzma.LZMADecompressor,
 }
+
+#: Largest accepted ratio of a compressed array's declared size to its compressed size:
+#: deflate cannot exceed about 1032, and real mesh arrays compress less than 20 times.
+MAX_INFLATION = 1032
 
 
 class _File:
@@ -46,6 +57,9 @@ class _File:
     def __init__(self, data: bytes, name: str):
         self.name = name
         self.appended, xml_bytes = _split_appended(data, name)
+        if b"<!ENTITY" in xml_bytes:
+            raise ValueError(f"{name}: the XML declares entities, which a VTK file never "
+                             "does; refused")
         try:
             self.root = ET.fromstring(xml_bytes)
         except ET.ParseError as exc:
@@ -70,7 +84,19 @@ class _File:
     def error(self, message: str) -> ValueError:
         return ValueError(f"{self.name}: {message}")
 
-    def array(self, element: ET.Element, what: str) -> np.ndarray:
+    def count(self, element: ET.Element, key: str) -> int:
+        """A non-negative integer attribute (0 when absent)."""
+        text = element.get(key, "0")
+        try:
+            value = int(text)
+        except ValueError:
+            value = -1
+        if value < 0:
+            raise self.error(f"{key}={text[:40]!r} is not a non-negative integer")
+        return value
+
+    def array(self, element: ET.Element, what: str, n_values: int) -> np.ndarray:
+        """The ``n_values`` values of a DataArray; anything else is an error."""
         type_name = element.get("type")
         if type_name not in _TYPES:
             raise self.error(f"{what}: unsupported data type {type_name!r}")
@@ -78,17 +104,25 @@ class _File:
         fmt = element.get("format", "ascii")
         if fmt == "ascii":
             tokens = (element.text or "").encode().split()
+            if len(tokens) != n_values:
+                raise self._wrong_count(what, n_values, len(tokens))
             kind = np.float64 if dtype.kind == "f" else np.int64
             return parse_numbers(tokens, kind, self.name, what)
+        nbytes = n_values * dtype.itemsize
         if fmt == "binary":
-            raw = self._inline_binary((element.text or "").strip().encode(), what)
+            raw = self._inline_binary((element.text or "").strip().encode(), what, nbytes)
         elif fmt == "appended":
-            raw = self._appended(int(element.get("offset", "0")), what)
+            raw = self._appended(self.count(element, "offset"), what, nbytes)
         else:
             raise self.error(f"{what}: unknown format {fmt!r}")
-        if len(raw) % dtype.itemsize:
-            raise self.error(f"{what}: {len(raw)} bytes is not a whole number of {type_name}")
+        if len(raw) != nbytes:
+            raise self._wrong_count(what, n_values, len(raw) / dtype.itemsize)
         return np.frombuffer(raw, dtype).astype(dtype.newbyteorder("="))
+
+    def _wrong_count(self, what: str, expected: int, found) -> ValueError:
+        found = f"{found:g}" if isinstance(found, float) else found
+        return self.error(f"{what}: expected {expected} values, found {found} "
+                          "(truncated file, or a count that does not match the data)")
 
     # --- binary blocks -------------------------------------------------------------------
     def _b64(self, text: bytes, what: str) -> bytes:
@@ -100,21 +134,22 @@ class _File:
     def _header_chars(self, n_values: int) -> int:
         return 4 * -(-n_values * self.header.itemsize // 3)
 
-    def _inline_binary(self, text: bytes, what: str) -> bytes:
+    def _inline_binary(self, text: bytes, what: str, nbytes: int) -> bytes:
         size = self.header.itemsize
         if self.decompress is None:
             joint = self._b64(text, what)
             if len(joint) >= size:
-                nbytes = int(np.frombuffer(joint, self.header, 1)[0])
-                if len(joint) - size == nbytes:
+                declared = int(np.frombuffer(joint, self.header, 1)[0])
+                if len(joint) - size == declared:
                     return joint[size:]
             # header and data encoded separately
             cut = self._header_chars(1)
-            nbytes = int(np.frombuffer(self._b64(text[:cut], what), self.header, 1)[0])
-            return self._exact(self._b64(text[cut:], what), nbytes, what)
-        return self._compressed_base64(text, what)
+            head = self._exact(self._b64(text[:cut], what), size, what)
+            declared = int(np.frombuffer(head, self.header, 1)[0])
+            return self._exact(self._b64(text[cut:], what), declared, what)
+        return self._compressed_base64(text, what, nbytes)
 
-    def _compressed_base64(self, text: bytes, what: str) -> bytes:
+    def _compressed_base64(self, text: bytes, what: str, nbytes: int) -> bytes:
         """Base64 block header, then the base64 of the concatenated compressed blocks."""
         first = self._b64(text[: self._header_chars(1)], what)
         if len(first) < self.header.itemsize:
@@ -124,54 +159,83 @@ class _File:
         header = np.frombuffer(self._exact(self._b64(text[:cut], what),
                                            (3 + n_blocks) * self.header.itemsize, what),
                                self.header)
-        data_chars = 4 * -(-int(header[3:].astype(np.int64).sum()) // 3)
-        return self._decompress_blocks(self._b64(text[cut:cut + data_chars], what), header, what)
+        data_chars = 4 * -(-sum(int(v) for v in header[3:]) // 3)
+        return self._decompress_blocks(self._b64(text[cut:cut + data_chars], what), header,
+                                       what, nbytes)
 
-    def _appended(self, offset: int, what: str) -> bytes:
+    def _appended(self, offset: int, what: str, nbytes: int) -> bytes:
         if self.appended is None:
             raise self.error(f"{what}: format='appended' but the file has no <AppendedData>")
         size = self.header.itemsize
         if self.appended_base64:
             text = self.appended[offset:].split(maxsplit=1)[0] if offset < len(self.appended) \
                 else b""
-            return self._appended_base64(text, what)
+            return self._appended_base64(text, what, nbytes)
         block = self.appended[offset:]
         if self.decompress is None:
             if len(block) < size:
                 raise self.error(f"{what}: appended data is truncated")
-            nbytes = int(np.frombuffer(block, self.header, 1)[0])
-            return self._exact(block[size:size + nbytes], nbytes, what)
+            declared = int(np.frombuffer(block, self.header, 1)[0])
+            return self._exact(block[size:size + declared], declared, what)
         if len(block) < 3 * size:
             raise self.error(f"{what}: appended data is truncated")
         n_blocks = int(np.frombuffer(block, self.header, 1)[0])
         header = np.frombuffer(block[: (3 + n_blocks) * size], self.header)
         if len(header) < 3 + n_blocks:
             raise self.error(f"{what}: compressed block header is truncated")
-        return self._decompress_blocks(block[(3 + n_blocks) * size:], header, what)
+        return self._decompress_blocks(block[(3 + n_blocks) * size:], header, what, nbytes)
 
-    def _appended_base64(self, text: bytes, what: str) -> bytes:
+    def _appended_base64(self, text: bytes, what: str, nbytes: int) -> bytes:
         """Appended base64: arrays back to back, header and data encoded separately."""
         if self.decompress is not None:
-            return self._compressed_base64(text, what)
+            return self._compressed_base64(text, what, nbytes)
         cut = self._header_chars(1)
         header = self._exact(self._b64(text[:cut], what), self.header.itemsize, what)
-        nbytes = int(np.frombuffer(header, self.header, 1)[0])
-        data_chars = 4 * -(-nbytes // 3)
-        return self._exact(self._b64(text[cut:cut + data_chars], what), nbytes, what)
+        declared = int(np.frombuffer(header, self.header, 1)[0])
+        data_chars = 4 * -(-declared // 3)
+        return self._exact(self._b64(text[cut:cut + data_chars], what), declared, what)
 
-    def _decompress_blocks(self, data: bytes, header: np.ndarray, what: str) -> bytes:
+    def _decompress_blocks(self, data: bytes, header: np.ndarray, what: str,
+                           nbytes: int) -> bytes:
+        """Inflate the blocks one by one, each up to its declared size and never past it,
+        after checking that the declared sizes add up to the ``nbytes`` the piece needs."""
         n_blocks, block_size, last_size = (int(v) for v in header[:3])
-        sizes = header[3:3 + n_blocks].astype(np.int64)
-        if int(sizes.sum()) > len(data):
+        sizes = [int(v) for v in header[3:3 + n_blocks]]
+        expected = block_size * (n_blocks - 1) + (last_size or block_size) if n_blocks else 0
+        if expected != nbytes:
+            raise self.error(
+                f"{what}: the compressed block header declares {expected} bytes, but the "
+                f"piece's counts need {nbytes} (corrupt header or counts)"
+            )
+        if sum(sizes) > len(data):
             raise self.error(f"{what}: compressed data is truncated")
-        ends = np.cumsum(sizes)
+        if expected > MAX_INFLATION * sum(sizes) + 64:
+            raise self.error(
+                f"{what}: {sum(sizes)} compressed bytes cannot hold the declared {expected} "
+                f"bytes (more than {MAX_INFLATION} times as many: corrupt header?)"
+            )
+        blocks, start = [], 0
+        for i, size in enumerate(sizes):
+            limit = last_size if i == n_blocks - 1 and last_size else block_size
+            blocks.append(self._inflate(data[start:start + size], limit, what))
+            start += size
+        return b"".join(blocks)
+
+    def _inflate(self, compressed: bytes, limit: int, what: str) -> bytes:
+        """One block, inflated to exactly ``limit`` bytes: the output stops one byte past
+        the declared size, so a block that inflates further is caught without more memory."""
+        decompressor = self.decompress()
         try:
-            blocks = [self.decompress(data[e - s:e]) for s, e in zip(sizes, ends, strict=True)]
+            raw = decompressor.decompress(compressed, limit + 1)
         except (zlib.error, lzma.LZMAError) as exc:
             raise self.error(f"{what}: cannot decompress data ({exc})") from None
-        expected = block_size * (n_blocks - 1) + (last_size or block_size) if n_blocks else 0
-        raw = b"".join(blocks)
-        return self._exact(raw, expected, what)
+        if len(raw) > limit:
+            raise self.error(f"{what}: a compressed block inflates past its declared "
+                             f"{limit} bytes (corrupt data)")
+        if len(raw) < limit or not decompressor.eof:
+            raise self.error(f"{what}: a compressed block inflates to {len(raw)} bytes, "
+                             f"not its declared {limit} (truncated or corrupt data)")
+        return raw
 
     def _exact(self, raw: bytes, nbytes: int, what: str) -> bytes:
         if len(raw) < nbytes:
@@ -212,27 +276,25 @@ def read_vtk_xml(data: bytes, name: str):
         points_array = _data_array(piece.find("Points"), None)
         if points_array is None:
             raise vtk.error(f"Piece {number} has no Points DataArray")
-        n_points = int(piece.get("NumberOfPoints", "0"))
-        points = vtk.array(points_array, "Points")
-        if points.size != 3 * n_points:
-            raise vtk.error(
-                f"Points: expected {3 * n_points} values, found {points.size} (truncated file?)"
-            )
+        n_points = vtk.count(piece, "NumberOfPoints")
+        points = vtk.array(points_array, "Points", 3 * n_points)
         vertices.append(points.reshape(-1, 3).astype(np.float64))
         for section, triangulate in (("Polys", fan_triangulate), ("Strips", strip_triangulate)):
             cells = piece.find(section)
-            n_cells = int(piece.get(f"NumberOf{section}", "0"))
+            n_cells = vtk.count(piece, f"NumberOf{section}")
             if cells is None or n_cells == 0:
                 continue
             connectivity = _data_array(cells, "connectivity")
             offsets = _data_array(cells, "offsets")
             if connectivity is None or offsets is None:
                 raise vtk.error(f"{section} needs 'connectivity' and 'offsets' DataArrays")
-            ends = vtk.array(offsets, f"{section} offsets")
-            if len(ends) != n_cells:
-                raise vtk.error(f"{section} offsets: expected {n_cells} values, found {len(ends)}")
+            ends = vtk.array(offsets, f"{section} offsets", n_cells)
+            if ends[0] < 0 or np.any(np.diff(ends) < 0):
+                raise vtk.error(f"{section} offsets: not a non-decreasing list of "
+                                "non-negative ends (corrupt file?)")
+            corners = vtk.array(connectivity, f"{section} connectivity", int(ends[-1]))
             starts = np.concatenate([[0], ends])
-            local = triangulate(vtk.array(connectivity, f"{section} connectivity"), starts, name)
+            local = triangulate(corners, starts, name)
             faces.append(to_global_indices(local, n_before, n_points))
         n_before += n_points
     if not faces:
