@@ -135,13 +135,25 @@ _PROBLEM_PHRASES = {
         "non-manifold edge (shared by more than 2 triangles)",
         "non-manifold edges (shared by more than 2 triangles)",
     ),
+    "non_manifold_vertices": (
+        "non-manifold vertex (its triangles form several fans, e.g. a bowtie)",
+        "non-manifold vertices (their triangles form several fans, e.g. a bowtie)",
+    ),
+    "inconsistent_orientation": (
+        "triangle oriented against its neighbours",
+        "triangles oriented against their neighbours",
+    ),
+    "non_orientable": (
+        "non-orientable component (no consistent orientation exists)",
+        "non-orientable components (no consistent orientation exists)",
+    ),
     "components": ("connected component", "connected components (expected 1)"),
 }
 
 #: Problems :func:`repair_mesh` can fix; the others mean corrupt data or bad topology.
 REPAIRABLE = frozenset(
     {"degenerate_faces", "duplicate_faces", "duplicate_vertices", "unreferenced_vertices",
-     "components"}
+     "components", "inconsistent_orientation"}
 )
 
 #: Problems that mean the data itself is corrupt: repair refuses to guess.
@@ -155,6 +167,7 @@ _REPAIR_PHRASES = {
     "removed_components": "smaller components removed",
     "removed_component_faces": "triangles of smaller components removed",
     "removed_vertices": "vertices removed (unreferenced or in smaller components)",
+    "reoriented_faces": "triangles reoriented",
 }
 
 # A triangle is degenerate when twice its area is at most this fraction of its longest
@@ -172,10 +185,14 @@ class MeshProblem:
     kind : str
         One of ``"empty"``, ``"non_finite_vertices"``, ``"invalid_indices"``,
         ``"degenerate_faces"``, ``"duplicate_faces"``, ``"duplicate_vertices"``,
-        ``"unreferenced_vertices"``, ``"non_manifold_edges"``, ``"components"``.
+        ``"unreferenced_vertices"``, ``"non_manifold_edges"``,
+        ``"non_manifold_vertices"``, ``"inconsistent_orientation"``,
+        ``"non_orientable"``, ``"components"``.
     count : int
         How many items have the defect (for ``"components"``: the number of
-        components; for ``"empty"``: 1).
+        components; for ``"inconsistent_orientation"``: the fewest triangles whose
+        flip makes the orientation consistent; for ``"non_orientable"``: the number
+        of such components; for ``"empty"``: 1).
     """
 
     kind: str
@@ -328,8 +345,111 @@ def _edge_counts(faces: np.ndarray, m: int):
     return np.unique(keys, return_counts=True)
 
 
+class _HalfEdges:
+    """The 3n directed edges ``tail -> head`` of n triangles, grouped by undirected edge.
+
+    Half-edge ``c = 3 f + k`` runs from corner k of triangle f to corner (k + 1) % 3,
+    so it is also the index of its tail's corner. ``pairs`` holds consecutive
+    half-edges of the same undirected edge (i, j) (one pair for an edge of two
+    triangles, ``u - 1`` pairs for an edge used u times).
+    """
+
+    def __init__(self, faces: np.ndarray, m: int):
+        n = len(faces)
+        self.n_faces = n
+        self.tails = faces.ravel()
+        self.heads = faces[:, [1, 2, 0]].ravel()
+        keys = (np.minimum(self.tails, self.heads) * np.int64(m)
+                + np.maximum(self.tails, self.heads))
+        order = np.argsort(keys, kind="stable")
+        ordered = keys[order]
+        same = ordered[1:] == ordered[:-1]
+        starts = np.flatnonzero(np.r_[True, ~same])
+        self.uses = np.diff(np.r_[starts, len(keys)])  # triangles per undirected edge
+        self.pairs = np.stack([order[:-1][same], order[1:][same]], axis=1)
+        # which pairs are the two sides of a manifold edge (used exactly twice)
+        use_of_pair = np.repeat(self.uses, self.uses)[1:][same] if n else np.zeros(0, int)
+        self.manifold = use_of_pair == 2
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        self.same_direction = self.tails[i] == self.tails[j]
+
+    def head_corner(self, c: np.ndarray) -> np.ndarray:
+        return c - c % 3 + (c % 3 + 1) % 3
+
+    def fans_per_vertex(self, m: int) -> np.ndarray:
+        """How many fans (sets of triangles joined through edges at the vertex) meet at
+        each vertex: corners of one vertex are linked across every shared edge."""
+        i, j = self.pairs[:, 0], self.pairs[:, 1]
+        hi, hj = self.head_corner(i), self.head_corner(j)
+        same = self.same_direction
+        rows = np.concatenate([i, hi])
+        cols = np.concatenate([np.where(same, j, hj), np.where(same, hj, j)])
+        n_corners = 3 * self.n_faces
+        n_labels, labels = _connected(rows, cols, n_corners)
+        vertex_of_label = np.zeros(n_labels, dtype=np.int64)
+        vertex_of_label[labels] = self.tails
+        return np.bincount(vertex_of_label, minlength=m)
+
+    def orientation(self):
+        """Consistent orientation through the manifold edges, by the orientation double
+        cover: node f (triangle f as given) and node n + f (f flipped); across an edge
+        two triangles must traverse in opposite directions. Returns ``flip`` (bool, n):
+        the flips that orient every component like its lowest-numbered triangle,
+        ``component`` (n,: the lowest triangle of each triangle's component) and
+        ``orientable`` (n, bool, indexed by component)."""
+        n = self.n_faces
+        i, j = (self.pairs[self.manifold, k] // 3 for k in (0, 1))
+        flip_pair = self.same_direction[self.manifold]
+        rows = np.concatenate([i, i + n])
+        cols = np.concatenate([np.where(flip_pair, j + n, j), np.where(flip_pair, j, j + n)])
+        _, labels = _connected(rows, cols, 2 * n)
+        lowest = np.full(2 * n, 2 * n, dtype=np.int64)
+        np.minimum.at(lowest, labels, np.arange(2 * n))
+        as_given, flipped = lowest[labels[:n]], lowest[labels[n:]]
+        component = np.minimum(as_given, flipped)  # its lowest node: a triangle number
+        orientable = np.ones(n, dtype=bool)
+        orientable[component[as_given == flipped]] = False
+        return flipped < as_given, component, orientable
+
+
+def _orientation_problems(half: _HalfEdges) -> tuple[int, int]:
+    """``(inconsistent, non_orientable)``: the fewest triangles whose flip makes each
+    orientable component consistently oriented, and the number of components that
+    cannot be oriented at all."""
+    flip, component, orientable = half.orientation()
+    size = np.bincount(component, minlength=len(orientable))
+    n_flipped = np.bincount(component, weights=flip, minlength=len(orientable))
+    fewest = np.minimum(n_flipped, size - n_flipped)
+    return int(fewest[orientable].sum()), int(np.count_nonzero(~orientable))
+
+
+def _orientation_flips(vertices: np.ndarray, faces: np.ndarray,
+                       half: _HalfEdges) -> np.ndarray:
+    """Which triangles to flip for a consistent orientation: outward (positive signed
+    volume) for a closed component, with the fewest flips for an open one. Triangles of
+    non-orientable components are left as they are."""
+    flip, component, orientable = half.orientation()
+    k = len(orientable)
+    size = np.bincount(component, minlength=k)
+    n_flipped = np.bincount(component, weights=flip, minlength=k)
+    open_component = np.zeros(k, dtype=bool)
+    open_component[component[_single_use_half_edges(half) // 3]] = True
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    signed = np.einsum("ij,ij->i", v0, np.cross(v1, v2)) * np.where(flip, -1.0, 1.0)
+    volume = np.bincount(component, weights=signed, minlength=k)
+    reverse = np.where(open_component, n_flipped > size - n_flipped, volume < 0)
+    return (flip ^ reverse[component]) & orientable[component]
+
+
+def _single_use_half_edges(half: _HalfEdges) -> np.ndarray:
+    """The half-edges of boundary edges (used by one triangle)."""
+    used_twice_or_more = np.zeros(3 * half.n_faces, dtype=bool)
+    used_twice_or_more[half.pairs.ravel()] = True
+    return np.flatnonzero(~used_twice_or_more)
+
+
 def enclosed_volume(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh") -> float:
-    """Volume enclosed by a closed triangle mesh (divergence theorem).
+    """Volume enclosed by a closed, consistently oriented triangle mesh (divergence theorem).
 
     ``V = |sum_f v0 . (v1 x v2)| / 6`` over the triangles ``f = (v0, v1, v2)``.
 
@@ -347,8 +467,12 @@ def enclosed_volume(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh")
     Raises
     ------
     ValueError
-        If the mesh is open: some edge does not belong to exactly two triangles.
+        If the mesh is open (some edge does not belong to exactly two triangles), or
+        inconsistently oriented (some edge is traversed in the same direction by both
+        of its triangles): the sum above is then not a volume (flipping every other
+        triangle of a sphere gives nearly 0).
     """
+    faces = np.asarray(faces, dtype=np.int64)
     _, counts = _edge_counts(faces, len(vertices))
     n_open = int(np.count_nonzero(counts != 2))
     if n_open:
@@ -356,16 +480,31 @@ def enclosed_volume(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh")
             f"{name}: the mesh is not closed ({n_open} edges not shared by exactly two "
             "triangles), so it encloses no volume"
         )
+    half = _HalfEdges(faces, len(vertices))
+    n_same = int(np.count_nonzero(half.same_direction))
+    if n_same:
+        raise ValueError(
+            f"{name}: the triangles are not consistently oriented ({n_same} edges are "
+            "traversed in the same direction by both of their triangles), so the signed "
+            "volume is meaningless; check_mesh(mesh, on_invalid='repair') reorients them"
+        )
     v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
     return float(abs(np.einsum("ij,ij->", v0, np.cross(v1, v2))) / 6.0)
+
+
+def _connected(rows: np.ndarray, cols: np.ndarray, size: int):
+    """``(n_labels, labels)`` of the connected components of the graph on ``size`` nodes
+    with the links ``rows[i] - cols[i]`` (weak components of the directed links, which
+    scipy finds without symmetrizing the matrix)."""
+    graph = sp.csr_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(size, size))
+    return connected_components(graph, directed=True, connection="weak")
 
 
 def _component_labels(faces: np.ndarray, m: int):
     """Connected-component label of every vertex through the triangles' edges."""
     rows = np.concatenate([faces[:, 0], faces[:, 1]])
     cols = np.concatenate([faces[:, 1], faces[:, 2]])
-    graph = sp.coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(m, m))
-    return connected_components(graph, directed=False)[1]
+    return _connected(rows, cols, m)[1]
 
 
 def _duplicate_face_mask(faces: np.ndarray) -> np.ndarray:
@@ -394,13 +533,28 @@ def validate_mesh(mesh: TriMesh) -> MeshReport:
         negative or out-of-range face indices, zero-area triangles (including
         triangles that repeat a vertex), duplicate triangles (same vertex set),
         exact duplicate vertices, unreferenced vertices, non-manifold edges (used
-        by more than 2 triangles) and more than one connected component. Open
-        boundaries are not a problem.
+        by more than 2 triangles), non-manifold vertices (whose triangles form
+        several fans that share only the vertex, such as two spheres touching at
+        one point), inconsistently oriented triangles, non-orientable components
+        and more than one connected component. Open boundaries are not a problem.
 
     Notes
     -----
-    All checks are vectorized (sorting and one sparse connected-components
-    pass), O((m + n) log(m + n)) for m vertices and n triangles.
+    Orientation: two triangles that share an edge are consistently oriented when
+    they traverse it in opposite directions (``(a, b, c)`` and ``(b, a, d)``).
+    The orientation is propagated through the edges used by exactly two
+    triangles on the orientation double cover (node ``f`` for triangle f as
+    given, node ``n + f`` for f flipped, linked so that consistent neighbours
+    share a component); a component of triangles is orientable when f and
+    ``n + f`` fall in different components, and the reported count is the
+    smaller of the two ways to make it consistent.
+
+    Non-manifold vertices: the corners of a vertex are linked across each edge
+    they share; a vertex whose corners fall in more than one group (fan) is
+    non-manifold.
+
+    All checks are vectorized (sorting and three sparse connected-components
+    passes), O((m + n) log(m + n)) for m vertices and n triangles.
     """
     vertices, faces, m = mesh.vertices, mesh.faces, mesh.n_vertices
     if m == 0 or mesh.n_faces == 0:
@@ -433,8 +587,14 @@ def validate_mesh(mesh: TriMesh) -> MeshReport:
     # edges of distinct triangles: a repeated triangle is a duplicate, not a non-manifold fin
     proper = good[(good[:, 0] != good[:, 1]) & (good[:, 1] != good[:, 2])
                   & (good[:, 2] != good[:, 0]) & ~duplicate_faces]
-    _, edge_use = _edge_counts(proper, m)
-    counts["non_manifold_edges"] = int(np.count_nonzero(edge_use > 2))
+    edge_use = np.zeros(0, dtype=np.int64)
+    if len(proper):
+        half = _HalfEdges(proper, m)
+        edge_use = half.uses
+        counts["non_manifold_edges"] = int(np.count_nonzero(edge_use > 2))
+        counts["non_manifold_vertices"] = int(np.count_nonzero(half.fans_per_vertex(m) > 1))
+        counts["inconsistent_orientation"], counts["non_orientable"] = (
+            _orientation_problems(half))
     labels = _component_labels(good, m)
     n_components = len(np.unique(labels[referenced]))
     if n_components > 1:
@@ -462,7 +622,10 @@ def repair_mesh(mesh: TriMesh) -> tuple[TriMesh, MeshReport]:
     In this order: exact duplicate vertices are merged into their first
     occurrence; zero-area triangles (including those that now repeat a vertex)
     and duplicate triangles are removed; only the connected component with the
-    most triangles is kept (ties: the one with the lowest vertex index);
+    most triangles is kept (ties: the one with the lowest vertex index); if the
+    triangles are then inconsistently oriented, they are reoriented (``(a, b, c)``
+    becomes ``(c, b, a)``) consistently: outward, to a positive enclosed volume,
+    when the surface is closed, and with the fewest flips when it is open;
     unreferenced vertices are dropped. Surviving vertices keep their original
     relative order.
 
@@ -525,6 +688,11 @@ def _repair(mesh: TriMesh, found: MeshReport) -> tuple[TriMesh, MeshReport, Mesh
     in_kept = face_labels == keep_label
     repairs["removed_component_faces"] = int(np.count_nonzero(~in_kept))
     faces = faces[in_kept]
+    half = _HalfEdges(faces, m)
+    if _orientation_problems(half)[0]:
+        flip = _orientation_flips(vertices, faces, half)
+        repairs["reoriented_faces"] = int(np.count_nonzero(flip))
+        faces = np.where(flip[:, None], faces[:, ::-1], faces)
 
     kept = np.zeros(m, dtype=bool)
     kept[faces.ravel()] = True
