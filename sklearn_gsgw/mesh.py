@@ -306,11 +306,27 @@ def _duplicate_groups(vertices: np.ndarray) -> np.ndarray:
     return first
 
 
+def _coordinate_scale(vertices: np.ndarray) -> float:
+    """A power of two near the largest coordinate magnitude (1 when there is none).
+
+    Geometry is computed on ``vertices / scale``: dividing by a power of two is exact,
+    so nothing changes for ordinary coordinates, while coordinates near the float
+    range (1e200, 1e-300) no longer overflow or underflow in products, which keeps the
+    checks scale-invariant.
+    """
+    largest = float(np.abs(vertices).max(initial=0.0))
+    if not np.isfinite(largest) or largest == 0.0:
+        return 1.0
+    return float(np.ldexp(1.0, int(np.frexp(largest)[1])))
+
+
 class _FaceGeometry:
-    """Per-triangle doubled areas, squared edge lengths and corner angles, computed once."""
+    """Per-triangle doubled areas, squared edge lengths and corner angles, computed once
+    (on coordinates divided by :func:`_coordinate_scale`; :meth:`area` scales back)."""
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
-        p0, p1, p2 = (vertices[faces[:, k]] for k in range(3))
+        self.scale = _coordinate_scale(vertices)
+        p0, p1, p2 = (vertices[faces[:, k]] / self.scale for k in range(3))
         self.edges = (p2 - p1, p0 - p2, p1 - p0)  # edge opposite each corner
         e0, e1, e2 = self.edges
         self.doubled_areas = np.linalg.norm(np.cross(e2, -e1), axis=1)
@@ -334,7 +350,7 @@ class _FaceGeometry:
         return float(np.degrees(angles.min()))
 
     def area(self) -> float:
-        return float(self.doubled_areas.sum() / 2.0)
+        return float(self.doubled_areas.sum() / 2.0) * self.scale * self.scale
 
 
 def _edge_counts(faces: np.ndarray, m: int):
@@ -434,7 +450,8 @@ def _orientation_flips(vertices: np.ndarray, faces: np.ndarray,
     n_flipped = np.bincount(component, weights=flip, minlength=k)
     open_component = np.zeros(k, dtype=bool)
     open_component[component[_single_use_half_edges(half) // 3]] = True
-    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    scale = _coordinate_scale(vertices)
+    v0, v1, v2 = (vertices[faces[:, i]] / scale for i in range(3))
     signed = np.einsum("ij,ij->i", v0, np.cross(v1, v2)) * np.where(flip, -1.0, 1.0)
     volume = np.bincount(component, weights=signed, minlength=k)
     reverse = np.where(open_component, n_flipped > size - n_flipped, volume < 0)

@@ -102,8 +102,9 @@ def load_mesh(path) -> TriMesh:
     if not data.strip():
         raise ValueError(f"{name}: the file is empty")
     try:
-        vertices, faces = _READERS[suffix](data, name)
-        return TriMesh(vertices, faces, name)
+        with np.errstate(invalid="ignore"):  # a signaling NaN in a file; validation reports it
+            vertices, faces = _READERS[suffix](data, name)
+            return TriMesh(vertices, faces, name)
     except (MemoryError, OverflowError) as exc:
         raise ValueError(
             f"{name}: reading the file ({len(data)} bytes) needs more memory than is "
