@@ -9,6 +9,7 @@ Files are written here by hand (a few lines) or with the test-side writers of
 from __future__ import annotations
 
 import os
+import re
 import struct
 import subprocess
 import sys
@@ -359,3 +360,28 @@ def test_symlink_loop_and_broken_link_are_reported_as_such(tmp_path):
     write_vtk_legacy(tmp_path / "real.vtk", sphere.vertices, sphere.faces)
     os.symlink(tmp_path / "real.vtk", tmp_path / "link.vtk")
     assert load_mesh(tmp_path / "link.vtk").name == "link.vtk"
+
+
+_COUNTS = [rb"\nPOLYGONS (\d+)", rb"\nPOINTS (\d+)", rb'NumberOfPolys="(\d+)"',
+           rb'NumberOfPoints="(\d+)"', rb"element face (\d+)", rb"element vertex (\d+)",
+           rb"\A(?:.*\n){1}(\d+) \d+ 0\n", rb"\A(?:.*\n){1}\d+ (\d+) 0\n"]
+
+
+@pytest.mark.parametrize("fmt", sorted(f for f in FORMATS if not f.startswith(("iv", "obj",
+                                                                               "stl"))))
+def test_every_declared_count_lower_than_the_data_is_refused(tmp_path, fmt):
+    """Each count a format declares (points, cells, elements, the OFF header), lowered by
+    one in a valid file: refused, never read as a smaller (open) mesh."""
+    data = _sphere_file(tmp_path, fmt, level=2).read_bytes()
+    lowered = 0
+    for pattern in _COUNTS:
+        match = re.search(pattern, data)
+        if match is None:
+            continue
+        low = str(int(match[1]) - 1).encode()
+        (tmp_path / f"low{FORMATS[fmt][0]}").write_bytes(
+            data[:match.start(1)] + low + data[match.end(1):])
+        with pytest.raises(ValueError, match=rf"^low\{FORMATS[fmt][0]}: "):
+            load_mesh(tmp_path / f"low{FORMATS[fmt][0]}")
+        lowered += 1
+    assert lowered == 2
