@@ -555,7 +555,7 @@ def test_index_past_its_own_piece_does_not_reach_into_the_next(tmp_path):
 @pytest.mark.parametrize(
     "file_name,content,problem",
     [
-        # libigl would allocate and loop over the declared 10^8 vertices (minutes, gigabytes)
+        # a reader that trusted the header would allocate and loop over 10^8 vertices
         ("big.off", "OFF\n# comment\n100000000 1 0\n0 0 0\n", "declares 100000000 vertices"),
         ("big.vtk", "# vtk DataFile Version 4.2\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
                     "0 0 0 1 0 0 0 1 0\nPOLYGONS 30000000000 4\n3 0 1 2\n", "inconsistent"),
