@@ -8,6 +8,7 @@ operator is built from it.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -317,7 +318,7 @@ def _coordinate_scale(vertices: np.ndarray) -> float:
     largest = float(np.abs(vertices).max(initial=0.0))
     if not np.isfinite(largest) or largest == 0.0:
         return 1.0
-    return float(np.ldexp(1.0, int(np.frexp(largest)[1])))
+    return math.ldexp(1.0, math.frexp(largest)[1] - 1)  # largest / scale in [1, 2)
 
 
 class _FaceGeometry:

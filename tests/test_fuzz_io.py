@@ -4,7 +4,7 @@ ValueError/OSError that names the file.
 Every reader is plain Python and numpy (``test_io_bad_input`` checks that no reader calls
 libigl), so a mutated file cannot take the interpreter down with it and the loads run in
 this process. Hypothesis runs derandomized (the same examples on every run) and bounded
-(a few hundred examples, about 30 s in all on the 2-core CI machine).
+(1,200 examples, about 20 s in all on the 2-core CI machine).
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ def _fuzz(seeds, fuzz_dir, data):
     _load_is_clean_or_named(fuzz_dir / f"fuzz{suffix}", mutated)
 
 
-@settings(max_examples=400, deadline=None, derandomize=True, database=None,
+@settings(max_examples=1000, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
 def test_mutated_small_files_load_or_raise_naming_the_file(fuzz_dir, data):
@@ -129,7 +129,7 @@ def test_mutated_small_files_load_or_raise_naming_the_file(fuzz_dir, data):
 
 
 @pytest.mark.shared_data
-@settings(max_examples=80, deadline=None, derandomize=True, database=None,
+@settings(max_examples=200, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
 def test_mutated_real_files_load_or_raise_naming_the_file(real_path, fuzz_dir, data):

@@ -385,3 +385,45 @@ def test_every_declared_count_lower_than_the_data_is_refused(tmp_path, fmt):
             load_mesh(tmp_path / f"low{FORMATS[fmt][0]}")
         lowered += 1
     assert lowered == 2
+
+
+_PLY_HEADER = ("ply\nformat {fmt} 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+               "property float z\nelement face 1\nproperty list {count} int vertex_indices\n"
+               "end_header\n")
+
+
+@pytest.mark.parametrize("length", ["-1", "nan", "1.5", "inf"])
+def test_ply_list_length_that_is_not_a_count_names_the_file(tmp_path, length):
+    """Found by fuzzing: these raised numpy's "slice step cannot be zero" or "cannot
+    convert float NaN to integer", without the file."""
+    (tmp_path / "bad.ply").write_text(_PLY_HEADER.format(fmt="ascii", count="uchar")
+                                      + f"0 0 0\n1 0 0\n0 1 0\n{length} 0 1 2\n")
+    with pytest.raises(ValueError, match=r"^bad.ply: PLY list length .* is not a non-negative "
+                                         r"integer"):
+        load_mesh(tmp_path / "bad.ply")
+
+
+def test_binary_ply_negative_list_length_is_refused(tmp_path):
+    """A signed count of -1 made numpy read the whole rest of the file as one list."""
+    header = _PLY_HEADER.format(fmt="binary_little_endian", count="char").encode()
+    body = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes()
+    (tmp_path / "neg.ply").write_bytes(header + body + struct.pack("<b3i", -1, 0, 1, 2))
+    with pytest.raises(ValueError, match=r"^neg.ply: PLY list length -1 is not"):
+        load_mesh(tmp_path / "neg.ply")
+
+
+def test_ply_properties_of_the_wrong_kind_name_the_file(tmp_path):
+    """Found by fuzzing: a scalar vertex_indices raised IndexError, list coordinates a
+    numpy error, both without the file."""
+    scalar = _PLY_HEADER.format(fmt="ascii", count="uchar").replace(
+        "property list uchar int vertex_indices", "property int vertex_indices")
+    (tmp_path / "scalar.ply").write_text(scalar + "0 0 0\n1 0 0\n0 1 0\n0\n")
+    with pytest.raises(ValueError, match=r"^scalar.ply: PLY face element has no vertex_indices "
+                                         r"list"):
+        load_mesh(tmp_path / "scalar.ply")
+    listed = _PLY_HEADER.format(fmt="ascii", count="uchar").replace(
+        "property float x", "property list uchar float x")
+    (tmp_path / "listed.ply").write_text(listed + "1 0 0 0\n2 1 0 0 0\n1 0 1 0\n3 0 1 2\n")
+    with pytest.raises(ValueError, match=r"^listed.ply: PLY vertex coordinates x are declared "
+                                         r"as lists"):
+        load_mesh(tmp_path / "listed.ply")

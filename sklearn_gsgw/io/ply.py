@@ -128,7 +128,7 @@ class _AsciiBody(_Body):
     def _peek(self) -> int:
         if self.pos >= len(self.values):
             raise ValueError(f"{self.name}: PLY data is truncated")
-        return int(self.values[self.pos])
+        return _list_length(self.values[self.pos], self.name)
 
     def _take(self, n: int, element: _Element) -> np.ndarray:
         block = self.values[self.pos:self.pos + n]
@@ -178,7 +178,8 @@ class _BinaryBody(_Body):
                 continue
             if pos + count_type.itemsize > len(self.data):
                 return None
-            k = int(np.frombuffer(self.data, self._dtype(count_type), 1, pos)[0])
+            k = _list_length(np.frombuffer(self.data, self._dtype(count_type), 1, pos)[0],
+                             self.name)
             counts[prop] = k
             pos += count_type.itemsize + k * dtype.itemsize
         return counts
@@ -210,7 +211,8 @@ class _BinaryBody(_Body):
         return self._take(dtype, 1, element)[0]
 
     def _list(self, dtype: np.dtype, count_type: np.dtype, element: _Element) -> np.ndarray:
-        return self._take(dtype, int(self._take(count_type, 1, element)[0]), element)
+        k = _list_length(self._take(count_type, 1, element)[0], self.name)
+        return self._take(dtype, k, element)
 
     def _take(self, dtype: np.dtype, n: int, element: _Element) -> np.ndarray:
         nbytes = dtype.itemsize * n
@@ -222,6 +224,14 @@ class _BinaryBody(_Body):
         values = np.frombuffer(self.data, self._dtype(dtype), n, self.pos)
         self.pos += nbytes
         return values
+
+
+def _list_length(value, name: str) -> int:
+    """A list's length: a non-negative whole number (ascii values are parsed as floats)."""
+    if not (np.isfinite(value) and value >= 0 and value == np.floor(value)):
+        raise ValueError(f"{name}: PLY list length {value.item()!r} is not a non-negative "
+                         "integer (corrupt file?)")
+    return int(value)
 
 
 def _truncated(name: str, element: _Element) -> ValueError:
@@ -272,10 +282,16 @@ def read_ply(data: bytes, name: str):
             missing = [c for c in "xyz" if c not in columns]
             if missing:
                 raise ValueError(f"{name}: PLY vertex element has no {', '.join(missing)}")
+            lists = [p[0] for p in element.properties if p[0] in ("x", "y", "z")
+                     and p[2] is not None]
+            if lists:
+                raise ValueError(f"{name}: PLY vertex coordinates {', '.join(lists)} are "
+                                 "declared as lists, not scalars")
             vertices = np.stack([np.asarray(columns[c], dtype=np.float64) for c in "xyz"], axis=1)
         elif element.name == "face":
             key = next((k for k in _FACE_LISTS if k in columns), None)
-            if key is None:
+            declared = {p[0]: p[2] for p in element.properties}
+            if key is None or declared[key] is None:
                 raise ValueError(f"{name}: PLY face element has no vertex_indices list")
             faces = _faces(columns[key], name)
     if vertices is None or faces is None:
