@@ -427,3 +427,41 @@ def test_ply_properties_of_the_wrong_kind_name_the_file(tmp_path):
     with pytest.raises(ValueError, match=r"^listed.ply: PLY vertex coordinates x are declared "
                                          r"as lists"):
         load_mesh(tmp_path / "listed.ply")
+
+
+_BIG_COUNTS = [*_COUNTS, rb"\nPOLYGONS \d+ (\d+)", rb'offset="(\d+)"']
+
+
+@pytest.mark.parametrize("fmt", sorted(f for f in FORMATS if not f.startswith(("iv", "obj",
+                                                                               "stl"))))
+@pytest.mark.parametrize("big", [10**12, 2**63 - 1, 2**64 + 5])
+def test_huge_declared_counts_are_refused_without_allocating_them(tmp_path, fmt, big):
+    """Every count a file declares, replaced by a huge one: a ValueError naming the file,
+    and memory bounded by the file (the lzma decompressor's own 8 MB dictionary aside)."""
+    data = _sphere_file(tmp_path, fmt).read_bytes()
+    suffix = FORMATS[fmt][0]
+    replaced = 0
+    for pattern in _BIG_COUNTS:
+        match = re.search(pattern, data)
+        if match is None:
+            continue
+        (tmp_path / f"big{suffix}").write_bytes(
+            data[:match.start(1)] + str(big).encode() + data[match.end(1):])
+        tracemalloc.start()
+        try:
+            with pytest.raises(ValueError, match=rf"^big\{suffix}: "):
+                load_mesh(tmp_path / f"big{suffix}")
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert peak < 16 << 20, (pattern, peak)
+        replaced += 1
+    assert replaced >= 2
+
+
+@pytest.mark.parametrize("big", [10**9, 2**32 - 1])
+def test_binary_stl_huge_count_is_refused(tmp_path, big):
+    data = _sphere_file(tmp_path, "stl_binary_trimesh").read_bytes()
+    (tmp_path / "big.stl").write_bytes(data[:80] + struct.pack("<I", big) + data[84:])
+    with pytest.raises(ValueError, match=rf"^big.stl: .*declares {big} triangles"):
+        load_mesh(tmp_path / "big.stl")

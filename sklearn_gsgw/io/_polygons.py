@@ -85,9 +85,12 @@ def _cells(connectivity, offsets, name: str, what: str):
     offsets = np.asarray(offsets, dtype=np.int64)
     _check_offsets(offsets, len(connectivity), name, what)
     sizes = np.diff(offsets)
-    if np.any(sizes < 3):
-        bad = int(np.count_nonzero(sizes < 3))
-        raise ValueError(f"{name}: {bad} {what} have fewer than 3 vertices")
+    short = np.flatnonzero(sizes < 3)
+    if len(short):
+        raise ValueError(
+            f"{name}: {len(short)} {what} have fewer than 3 vertices (the first is number "
+            f"{short[0]}, counting from 0, with {sizes[short[0]]})"
+        )
     return connectivity, offsets, sizes
 
 
