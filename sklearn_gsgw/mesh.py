@@ -746,7 +746,8 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
     on_invalid : {"raise", "repair"}, default="raise"
         ``"raise"``: any defect raises a ValueError naming the mesh and each
         problem with its count. ``"repair"``: :func:`repair_mesh` fixes what it
-        can; defects it cannot fix (corrupt data, non-manifold edges) still raise.
+        can; defects it cannot fix (corrupt data, non-manifold edges or vertices, a
+        non-orientable surface) still raise.
 
     Returns
     -------
