@@ -1,342 +1,230 @@
-"""Group shape tests: one-way MANOVA and an exact, vectorized label-permutation test.
+"""GroupShapeTest: MANOVA/MANCOVA or PERMANOVA of a group difference in shape, with
+permutation p-values, effect sizes and pairwise comparisons.
 
-The question of a population study -- "do the shapes of group A and group B differ?" -- is
-answered by a one-way MANOVA on the (PCA-reduced) shape descriptors, confirmed by a
-label-permutation test. :class:`GroupShapeTest` does both, and doubles as the last step of a
-scikit-learn ``Pipeline`` whose :meth:`~GroupShapeTest.score` is ``-log10 p``, so that
-``GridSearchCV`` with :class:`WholeDataSplit` ranks descriptor settings by group difference.
-
-The maths (SSCP matrices, the four statistics, the whitening trick, the p-value floor) is in
-``docs/stats.md``.
+The maths (models, permutation schemes, p-value floors) is in ``docs/stats.md``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from itertools import combinations
 from numbers import Integral
 
 import numpy as np
 import pandas as pd
-from scipy import stats as sps
-from sklearn.base import BaseEstimator, _fit_context, clone
-from sklearn.model_selection import BaseCrossValidator
+from sklearn.base import BaseEstimator, _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
-from sklearn.utils.validation import _num_samples, check_is_fitted, validate_data
-from statsmodels.multivariate.manova import MANOVA
-from statsmodels.multivariate.multivariate_ols import multivariate_stats
-from statsmodels.stats.multitest import multipletests
+from sklearn.utils.validation import check_is_fitted, validate_data
 
-__all__ = [
-    "GroupShapeTest",
-    "WholeDataSplit",
-    "correct_pvalues",
-    "draw_permutations",
-    "group_test_scoring",
-    "make_group_test_scorer",
-    "permuted_statistics",
-]
+from . import manova as _manova
+from . import permanova as _permanova
+from .design import (
+    WHOLE_DATA_HINT,
+    Covariates,
+    Design,
+    build_design,
+    check_groups,
+    encode_covariates,
+    model_formula,
+)
+from .manova import MANOVA_ROWS, PVALUE_FLOOR, STATISTICS
+from .multiple_testing import holm
+from .permutation import (
+    as_generator,
+    chunk_size,
+    count_as_extreme,
+    iter_plan,
+    permutation_pvalue,
+    plan_permutations,
+    standardized_effect,
+)
 
-STATISTICS = ("wilks", "pillai", "hotelling-lawley", "roy")
-
-# Row labels of statsmodels' ``mv_test()`` table for each statistic.
-MANOVA_ROWS = {
-    "wilks": "Wilks' lambda",
-    "pillai": "Pillai's trace",
-    "hotelling-lawley": "Hotelling-Lawley trace",
-    "roy": "Roy's greatest root",
-}
-
-# statsmodels' ``multivariate_stats`` drops eigenvalues of (E + H)^-1 H below this tolerance.
-EIGENVALUE_TOL = 1e-8
-# Two statistics closer than this (relative) count as tied in the permutation p-value.
-TIE_RTOL = 1e-9
-# Permutations are processed in chunks holding at most this many one-hot entries.
-_CHUNK_ENTRIES = 1 << 22
-
-
-# ---------------------------------------------------------------------------------------------
-# The permutation engine
-# ---------------------------------------------------------------------------------------------
+PSEUDO_F = "pseudo-F"
+PAIRWISE_COLUMNS = ["group_1", "group_2", "n_1", "n_2", "statistic", "permutation_pvalue",
+                    "holm_pvalue"]
+# score(X, y) reuses the fit when max|X - X_fit| <= this times max|X_fit| (and y is equal):
+# re-transforming the same data through a pipeline changes it only by rounding.
+SAME_DATA_RTOL = 1e-6
 
 
-def _as_generator(random_state) -> np.random.Generator:
-    """A numpy Generator from None, an int, a Generator or a legacy RandomState."""
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if isinstance(random_state, np.random.RandomState):
-        return np.random.default_rng(random_state.randint(0, 2**31 - 1, size=4))
-    return np.random.default_rng(random_state)
+@dataclass
+class _Outcome:
+    """One test of the group term: the observed statistics and their permutation nulls."""
+
+    observed: dict
+    null: np.ndarray  # the chosen statistic, one value per evaluated relabeling
+    pvalues: dict
+    z: float
+    plan: object
+    extra: dict
 
 
-def draw_permutations(n_samples: int, n_permutations: int, random_state=None) -> np.ndarray:
-    """The label permutations :class:`GroupShapeTest` uses for a given ``random_state``.
-
-    Row ``b`` is a uniformly random permutation of ``range(n_samples)``; permutation ``b``
-    relabels sample ``i`` with the label of sample ``perm[b, i]``. Drawing is independent
-    (with replacement across rows), as for a Monte-Carlo permutation test.
-
-    Parameters
-    ----------
-    n_samples : int
-    n_permutations : int
-    random_state : None, int, numpy Generator or RandomState
-        For an int seed ``s``, ``GroupShapeTest(n_permutations=B, random_state=s).fit(X, y)``
-        uses exactly ``draw_permutations(len(y), B, s)``.
-
-    Returns
-    -------
-    ndarray of shape (n_permutations, n_samples), dtype intp
-    """
-    rng = _as_generator(random_state)
-    base = np.broadcast_to(np.arange(n_samples, dtype=np.intp), (n_permutations, n_samples))
-    return rng.permuted(base, axis=1)
+def _smaller_is_extreme(statistic: str) -> bool:
+    return statistic == "wilks"  # small Wilks' lambda = strong group difference
 
 
-def _whiten(X: np.ndarray) -> np.ndarray:
-    """Centered data in the whitened space, ``Z = Xc V S^-1 = U`` with ``Z^T Z = I``.
-
-    Raises a ``ValueError`` when the centered X has numerical rank below its width (the
-    rank of ``numpy.linalg.matrix_rank``: singular values above ``max(n, p) eps s_max``).
-    """
-    Xc = X - X.mean(axis=0)
-    U, s, _ = np.linalg.svd(Xc, full_matrices=False)
-    tol = s.max(initial=0.0) * max(Xc.shape) * np.finfo(np.float64).eps
-    rank = int((s > tol).sum())
-    if rank < X.shape[1]:
-        raise ValueError(
-            f"X is rank deficient: rank {rank} < {X.shape[1]} features after centering (some "
-            f"features are linear combinations of others); reduce it first, e.g. with "
-            f"PCA(n_components<={rank})"
-        )
-    return U
+def _permutation_test(evaluate, observed: dict, chosen: str, codes, counts, *, labels_only,
+                      n_permutations, rng, width) -> _Outcome:
+    """Stream the permutations of the plan through ``evaluate`` (perms -> dict of arrays)."""
+    plan = plan_permutations(codes, counts, n_permutations, labels_only)
+    extreme = dict.fromkeys(observed, 0)
+    null = []
+    for chunk in iter_plan(plan, codes, labels_only, rng, chunk_size(len(codes), width)):
+        values = evaluate(chunk)
+        for name, array in values.items():
+            extreme[name] += count_as_extreme(array, observed[name], _smaller_is_extreme(name))
+        null.append(values[chosen])
+    null = np.concatenate(null)
+    pvalues = {name: permutation_pvalue(k, plan) for name, k in extreme.items()}
+    z = standardized_effect(null, observed[chosen], _smaller_is_extreme(chosen))
+    return _Outcome(observed, null, pvalues, z, plan, {})
 
 
-def _two_group_eigenvalues(Z, labels, counts):
-    """theta and 1 - theta for two groups; ``labels`` (b, n) holds 0/1 per permutation.
+def _manova_test(Y, codes, counts, covariates: Covariates, design: Design, statistic,
+                 n_permutations, rng) -> _Outcome:
+    with_covariates = covariates.n_columns > 0
+    U, theta, complement = _manova.fit_manova(Y, codes, counts, covariates, design)
+    observed = {name: float(value[0]) for name, value in
+                _manova.statistics_from_eigenvalues(theta, complement).items()}
 
-    ``H_w`` has rank one: with ``s = S_0`` (group 0's whitened sum, ``S_1 = -S_0``),
-    ``theta = |s|^2 (1/n_0 + 1/n_1)``. ``1 - theta``, the eigenvalue of ``E_w = I - H_w``
-    along ``s``, is the within-group sum of squares of the projections ``u = Z s/|s|``.
-    Computing it that way, not as a difference, keeps its relative accuracy when theta is
-    close to 1 (small Wilks' lambda). Plain einsum contractions: no BLAS thread start-up.
-    """
-    in_first = labels == 0
-    weights = in_first.astype(np.float64)
-    sums = np.einsum("bn,np->bp", weights, Z)
-    squared = np.einsum("bp,bp->b", sums, sums)
-    theta = squared * (1.0 / counts[0] + 1.0 / counts[1])
-    norms = np.sqrt(squared)
-    directions = sums / np.where(norms > 0, norms, 1.0)[:, None]
-    projected = np.einsum("bp,np->bn", directions, Z)
-    first_sums = np.einsum("bn,bn->b", weights, projected)
-    first_means = first_sums / counts[0]
-    second_means = (projected.sum(axis=1) - first_sums) / counts[1]
-    residuals = projected - np.where(in_first, first_means[:, None], second_means[:, None])
-    complement = np.where(norms > 0, np.einsum("bn,bn->b", residuals, residuals), 1.0)
-    return theta[:, None], complement[:, None]  # equal group means: theta = 0, complement 1
+    def evaluate(perms):
+        return _manova.statistics_from_eigenvalues(*_manova.between_eigenvalues(
+            U, codes, counts, design, perms, covariates=with_covariates))
+
+    outcome = _permutation_test(evaluate, observed, statistic, codes, counts,
+                                labels_only=not with_covariates, n_permutations=n_permutations,
+                                rng=rng, width=design.reduced.shape[1] + len(counts)
+                                + Y.shape[1])
+    outcome.extra = {"theta": theta[0], "complement": complement[0]}
+    return outcome
 
 
-def _many_group_eigenvalues(Z, labels, counts):
-    """theta (eigenvalues of ``M = N^-1/2 S S^T N^-1/2``, g x g) and ``1 - theta``."""
-    onehot = (labels[:, None, :] == np.arange(len(counts))[None, :, None]).astype(np.float64)
-    scaled_sums = (onehot @ Z) / np.sqrt(counts)[None, :, None]  # N^-1/2 S, (b, g, p)
-    theta = np.linalg.eigvalsh(scaled_sums @ scaled_sums.transpose(0, 2, 1))
-    return theta, 1.0 - theta
+def _permanova_test(D, codes, counts, design: Design, n_permutations, rng,
+                    labels_only) -> _Outcome:
+    G = _permanova.gower_centred(D)
+    total = float(np.trace(G))
+    if not total > 0:
+        raise ValueError("PERMANOVA: all distances are zero (the shapes are identical), "
+                         "there is no variation to test")
+    G_r = _permanova.reduced_residual(G, design)
+    identity = np.arange(len(codes))[None]
+    ss_group, ss_resid = _permanova.sums_of_squares(G_r, design, identity)
+    observed = {PSEUDO_F: float(_permanova.pseudo_f(ss_group, ss_resid, design)[0])}
 
+    def evaluate(perms):
+        return {PSEUDO_F: _permanova.pseudo_f(*_permanova.sums_of_squares(G_r, design, perms),
+                                              design)}
 
-def _between_eigenvalues(Z, codes, counts, permutations) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvalues theta of the whitened between-group SSCP ``H_w``, and ``1 - theta``.
-
-    With group sums ``S_g = sum_{i in g} z_i`` of the whitened rows, ``H_w = sum_g S_g S_g^T
-    / n_g``; its non-zero eigenvalues are those of the g x g matrix ``M = N^-1/2 S S^T
-    N^-1/2`` (rank <= g - 1 since the rows of S sum to zero). Permutations are processed in
-    chunks of at most ``_CHUNK_ENTRIES`` label entries per group.
-
-    Returns two ndarrays of shape (n_permutations, 1) for two groups, else (n_permutations, g).
-    """
-    n_samples, n_groups = Z.shape[0], counts.shape[0]
-    compute = _two_group_eigenvalues if n_groups == 2 else _many_group_eigenvalues
-    chunk = max(1, _CHUNK_ENTRIES // (n_samples * n_groups))
-    parts = [compute(Z, codes[permutations[start:start + chunk]], counts)
-             for start in range(0, len(permutations), chunk)]
-    theta = np.concatenate([theta for theta, _ in parts])
-    complement = np.concatenate([complement for _, complement in parts])
-    return np.clip(theta, 0.0, 1.0), np.clip(complement, 0.0, 1.0)
-
-
-def _statistics_from_eigenvalues(theta: np.ndarray, complement: np.ndarray
-                                 ) -> dict[str, np.ndarray]:
-    """The four MANOVA statistics from the eigenvalues theta of (E + H)^-1 H (last axis).
-
-    ``complement`` holds ``1 - theta`` (computed directly where that is more accurate).
-    Following statsmodels, eigenvalues <= ``EIGENVALUE_TOL`` are dropped, and Roy's greatest
-    root is the largest eigenvalue of ``H E^-1``, i.e. ``max theta / (1 - theta)``.
-    """
-    keep = theta > EIGENVALUE_TOL
-    with np.errstate(divide="ignore"):
-        ratio = np.where(keep, theta / complement, 0.0)
-    return {
-        "wilks": np.prod(np.where(keep, complement, 1.0), axis=-1),
-        "pillai": np.where(keep, theta, 0.0).sum(axis=-1),
-        "hotelling-lawley": ratio.sum(axis=-1),
-        "roy": ratio.max(axis=-1),
-    }
-
-
-def _encode_groups(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    classes, codes, counts = np.unique(np.asarray(y), return_inverse=True, return_counts=True)
-    return classes, codes.ravel(), counts
-
-
-def permuted_statistics(X, y, permutations) -> pd.DataFrame:
-    """All four MANOVA statistics for each given relabeling, by the vectorized engine.
-
-    The total SSCP ``T = Xc^T Xc`` does not depend on the labels, so the data are whitened
-    once (``Z = U`` from the thin SVD of the centered X, ``Z^T Z = I``); for each permutation
-    only the whitened group sums change, and all permutations are evaluated with batched
-    matrix products (in chunks to bound memory).
-
-    Parameters
-    ----------
-    X : array-like of shape (n_samples, n_features)
-        Full column rank after centering (see :class:`GroupShapeTest` for the checks).
-    y : array-like of shape (n_samples,)
-        Group labels.
-    permutations : array-like of int, shape (n_permutations, n_samples)
-        Relabeling b gives sample i the label ``y[permutations[b, i]]``; the identity row
-        gives the observed statistics.
-
-    Returns
-    -------
-    DataFrame of shape (n_permutations, 4)
-        Columns ``"wilks"``, ``"pillai"``, ``"hotelling-lawley"``, ``"roy"``.
-    """
-    X = np.asarray(X, dtype=np.float64)
-    permutations = np.atleast_2d(np.asarray(permutations, dtype=np.intp))
-    _, codes, counts = _encode_groups(y)
-    Z = _whiten(X)
-    statistics = _statistics_from_eigenvalues(*_between_eigenvalues(Z, codes, counts,
-                                                                     permutations))
-    return pd.DataFrame(statistics, columns=list(STATISTICS))
-
-
-def _count_as_extreme(null: np.ndarray, observed: float, statistic: str) -> int:
-    """#{null statistics at least as extreme as observed}, ties within ``TIE_RTOL`` counted."""
-    slack = TIE_RTOL * abs(observed)
-    if statistic == "wilks":  # small Wilks' lambda = strong group difference
-        return int(np.count_nonzero(null <= observed + slack))
-    return int(np.count_nonzero(null >= observed - slack))
-
-
-# ---------------------------------------------------------------------------------------------
-# MANOVA table and effect sizes
-# ---------------------------------------------------------------------------------------------
-
-
-def _manova_table(X: np.ndarray, codes: np.ndarray, n_groups: int,
-                  theta: np.ndarray) -> pd.DataFrame:
-    """statsmodels' one-way MANOVA of the group term, as ``mv_test()`` reports it.
-
-    The design is intercept + treatment dummies of groups 1..g-1 and the hypothesis sets the
-    dummy coefficients to zero: the same test ``MANOVA.from_formula("... ~ C(group)")``
-    reports for ``C(group)``, built from arrays so column names never matter. statsmodels'
-    MANOVA refuses a single feature; then its ``multivariate_stats`` (what ``mv_test`` calls)
-    gets the eigenvalue ``theta = SS_between / SS_total`` directly, and Wilks' F is the
-    one-way ANOVA F.
-    """
-    if X.shape[1] == 1:
-        table = multivariate_stats(np.sort(theta.ravel()), 1, n_groups - 1,
-                                   len(codes) - n_groups)
-        return table.astype(np.float64)
-    dummies = (codes[:, None] == np.arange(1, n_groups)[None, :]).astype(np.float64)
-    exog = np.column_stack([np.ones(len(codes)), dummies])
-    contrast = np.eye(n_groups)[1:]
-    result = MANOVA(X, exog).mv_test([("group", contrast)])
-    return result.results["group"]["stat"].astype(np.float64)
-
-
-def _neg_log10_manova_p(table: pd.DataFrame, statistic: str) -> float:
-    """-log10 of the F-approximation p, from log sf so that tiny p-values keep their order."""
-    row = table.loc[MANOVA_ROWS[statistic]]
-    return float(-sps.f.logsf(row["F Value"], row["Num DF"], row["Den DF"]) / math.log(10.0))
-
-
-def _partial_eta_squared(table: pd.DataFrame, statistic: str) -> float:
-    """SPSS' multivariate partial eta squared, ``df1 F / (df1 F + df2)``."""
-    row = table.loc[MANOVA_ROWS[statistic]]
-    num = row["Num DF"] * row["F Value"]
-    return float(num / (num + row["Den DF"]))
-
-
-def _mahalanobis_d2(X: np.ndarray, codes: np.ndarray) -> float:
-    """Two-group Mahalanobis D^2 with the pooled within-group covariance E / (n - 2)."""
-    means = np.stack([X[codes == g].mean(axis=0) for g in (0, 1)])
-    within = X - means[codes]
-    pooled = within.T @ within / (len(codes) - 2)
-    diff = means[0] - means[1]
-    return float(diff @ np.linalg.solve(pooled, diff))
-
-
-# ---------------------------------------------------------------------------------------------
-# The estimator
-# ---------------------------------------------------------------------------------------------
+    outcome = _permutation_test(evaluate, observed, PSEUDO_F, codes, counts,
+                                labels_only=labels_only, n_permutations=n_permutations,
+                                rng=rng, width=len(codes) + design.reduced.shape[1])
+    outcome.extra = {"ss_group": float(ss_group[0]), "ss_resid": float(ss_resid[0]),
+                     "ss_total": total}
+    return outcome
 
 
 class GroupShapeTest(BaseEstimator):
-    """One-way MANOVA and label-permutation test of a group difference in shape descriptors.
+    """Test of a group difference in shape descriptors, after optional covariates.
 
-    ``fit(X, y)`` tests H0: the mean descriptor vector is the same in every group. The
-    MANOVA part is statsmodels' ``MANOVA``; the permutation part recomputes the chosen
-    statistic for ``n_permutations`` random relabelings with a vectorized engine that whitens
-    the data once by the (label-invariant) total SSCP matrix.
+    ``fit(X, y, covariates=None)`` tests H0: the group term adds nothing to the model
+    ``shape ~ covariates + group`` (a marginal, type-II test of the group after the
+    covariates; without covariates, H0: equal group means / distributions).
+
+    - ``test="manova"`` (MANCOVA with covariates): the error and hypothesis SSCP matrices of
+      the group term, ``E = Y^T (I - H_1) Y`` and ``H = Y^T (H_1 - H_0) Y`` (``H_0``, ``H_1``
+      the hat matrices of ``[1, C]`` and ``[1, C, D]``, ``D`` the group dummies), the four
+      statistics of the eigenvalues of ``(E + H)^-1 H`` and their F approximations, as
+      statsmodels' ``MANOVA.from_formula("Y ~ cov + C(group)")`` reports for ``C(group)``.
+    - ``test="permanova"``: Anderson's pseudo-F ``(tr((H_1 - H_0) G) / (g - 1)) /
+      (tr((I - H_1) G) / (n - k_0 - g + 1))`` of the Gower-centred ``G = -1/2 J D^(2) J`` of
+      the ``metric`` distances (``k_0`` columns of ``[1, C]``). It needs no PCA: X may have
+      more features than samples.
+
+    Permutation p-values: without covariates the group labels are permuted; with covariates
+    the residuals of the reduced model ``shape ~ covariates`` are permuted and added back to
+    its fitted values (Freedman-Lane; for PERMANOVA on the residual Gower matrix, as
+    ``vegan::adonis2(..., by="margin")``). When the number of distinct relabelings
+    (``n! / prod n_k!`` without covariates, ``n!`` with) is at most ``n_permutations``, all of
+    them are enumerated and the p-value is exact.
 
     Parameters
     ----------
+    test : {"manova", "permanova"}, default="manova"
     statistic : {"wilks", "pillai", "hotelling-lawley", "roy"}, default="wilks"
-        Test statistic, from the eigenvalues theta of ``(E + H)^-1 H`` (E within-group,
-        H between-group SSCP): Wilks' ``prod(1 - theta)`` (MATLAB's ``manova1``, small =
-        strong effect), Pillai's ``sum theta``, Hotelling-Lawley ``sum theta / (1 - theta)``
-        and Roy's greatest root ``max theta / (1 - theta)``.
+        The MANOVA statistic, from the eigenvalues theta of ``(E + H)^-1 H``: Wilks'
+        ``prod(1 - theta)`` (small = strong effect), Pillai's ``sum theta``,
+        Hotelling-Lawley ``sum theta / (1 - theta)`` and Roy's greatest root
+        ``max theta / (1 - theta)``. Ignored by ``test="permanova"`` (pseudo-F).
+    metric : str or callable, default="euclidean"
+        PERMANOVA only: any metric of ``scipy.spatial.distance.pdist``, or ``"precomputed"``
+        for an (n, n) distance matrix given as X.
     n_permutations : int, default=1000
-        Number of random relabelings for the permutation p-value.
+        Monte-Carlo permutations (at most 10**7), unless the distinct relabelings are fewer
+        (then all are enumerated).
     score_pvalue : {"manova", "permutation"}, default="manova"
-        Which p-value :meth:`score` turns into ``-log10 p``. The MANOVA p is continuous; the
-        permutation p is exact under exchangeability but cannot go below
-        ``1 / (n_permutations + 1)``.
+        Which p-value :meth:`score` turns into ``-log10 p``; with ``test="permanova"`` both
+        mean the permutation p.
     tie_break : {"manova"} or None, default="manova"
-        For ``score_pvalue="permutation"``: break ties between equal permutation p-values
-        (the floor in particular) by the MANOVA p-value, adding less than a tenth of the gap
-        between two attainable permutation p-values to the score (see :meth:`score`).
-        ``None`` scores the plain ``-log10`` of the permutation p.
+        For ``score_pvalue="permutation"`` (MANOVA): break ties between equal permutation
+        p-values by the MANOVA p (see :meth:`score`). None scores the plain ``-log10`` of the
+        permutation p.
     random_state : None, int, numpy Generator or RandomState, default=None
-        Seed of the permutations, drawn by :func:`draw_permutations`; an int makes the
-        results deterministic.
+        Seed of the permutations (:func:`draw_permutations`); the pairwise tests continue
+        the same stream.
 
     Attributes
     ----------
-    manova_ : DataFrame of shape (4, 5)
-        statsmodels' table for the group term: rows ``"Wilks' lambda"``, ``"Pillai's
-        trace"``, ``"Hotelling-Lawley trace"``, ``"Roy's greatest root"``; columns
-        ``"Value"``, ``"Num DF"``, ``"Den DF"``, ``"F Value"``, ``"Pr > F"``.
+    manova_ : DataFrame of shape (4, 5) or None
+        statsmodels' table of the group term (``multivariate_stats``): rows ``"Wilks'
+        lambda"``, ``"Pillai's trace"``, ``"Hotelling-Lawley trace"``, ``"Roy's greatest
+        root"``; columns ``"Value"``, ``"Num DF"``, ``"Den DF"``, ``"F Value"``, ``"Pr > F"``.
+        None with ``test="permanova"``.
     statistic_ : float
-        Value of the chosen statistic for the observed labels.
+        The chosen statistic (MANOVA) or the pseudo-F (PERMANOVA) of the observed data.
     pvalue_ : float
-        MANOVA (F-approximation) p-value of the chosen statistic.
+        MANOVA: the F-approximation p of ``statistic``; PERMANOVA: ``permutation_pvalue_``.
+        Never below the smallest positive normal float (2.2e-308).
+    log10_pvalue_ : float
+        ``log10 pvalue_`` from the log survival function, finite (and exact) also where
+        ``pvalue_`` is floored.
     permutation_pvalue_ : float
-        ``(1 + #{b : stat_b at least as extreme as the observed}) / (1 + n_permutations)``,
-        "at least as extreme" meaning smaller for Wilks and larger otherwise, with relative
-        ties within ``TIE_RTOL = 1e-9`` counted as ties.
-    permutation_pvalues_ : Series of shape (4,)
-        The same for each of the four statistics, on the same permutations.
-    null_distribution_ : ndarray of shape (n_permutations,)
-        The chosen statistic under each relabeling.
+        Monte Carlo: ``(1 + #{b : stat_b at least as extreme}) / (1 + n_permutations)``;
+        exact enumeration: ``#{relabelings at least as extreme} / #relabelings``. "At least as
+        extreme" is <= for Wilks, >= otherwise, with relative ties within ``1e-9``.
+    permutation_pvalues_ : Series
+        The same for each of the four MANOVA statistics (on the same permutations), or for
+        ``"pseudo-F"``.
+    null_distribution_ : ndarray of shape (n_permutations_,)
+        The chosen statistic under each evaluated relabeling.
+    n_permutations_ : int
+        Relabelings evaluated: ``n_permutations``, or the enumeration size when ``exact_``.
+    exact_ : bool
+        Whether all distinct relabelings were enumerated.
+    z_ : float
+        Standardized effect size ``(s - mean(null)) / sd(null)`` of the observed statistic
+        against ``null_distribution_`` (RRPP's Z), sign flipped for Wilks so that positive
+        means stronger than the null.
+    r2_ : float or None
+        PERMANOVA: ``R^2 = SS_group / SS_total`` of the group term (as adonis2). None for
+        MANOVA.
     partial_eta_squared_ : float
-        Multivariate partial eta squared of the chosen statistic, ``df1 F / (df1 F + df2)``
-        from ``manova_`` (SPSS convention): ``1 - Lambda^(1/t)`` for Wilks, ``V / s`` for
-        Pillai, ``sigma / (1 + sigma)`` for Roy.
+        MANOVA: ``df1 F / (df1 F + df2)`` of the chosen statistic (SPSS); PERMANOVA:
+        ``SS_group / (SS_group + SS_resid)``.
     mahalanobis_d2_ : float or None
-        For two groups, ``(m_1 - m_2)^T S^-1 (m_1 - m_2)`` with the pooled within-group
-        covariance ``S = E / (n - 2)``; None for more groups.
+        Two groups, MANOVA: ``b^T S^-1 b`` of the covariate-adjusted mean difference ``b``
+        with ``S = E / df_resid`` (the pooled within-group covariance without covariates);
+        None otherwise.
+    formula_ : str
+        The model, e.g. ``"shape ~ age + height + group"``.
+    covariate_names_ : list of str
+        Covariate names (DataFrame columns, or ``"covariate0"``, ... for arrays); [] if none.
+    covariate_columns_ : list of str
+        The encoded columns (categorical ones one-hot, e.g. ``"site[T.B]"``).
+    pairwise_ : DataFrame or None
+        Three or more groups: every pair, columns ``group_1, group_2, n_1, n_2, statistic,
+        permutation_pvalue, holm_pvalue`` (same test and covariates as the omnibus test);
+        None for two groups.
     classes_ : ndarray of shape (n_groups,)
         Sorted group labels.
     group_counts_ : ndarray of shape (n_groups,)
@@ -347,23 +235,29 @@ class GroupShapeTest(BaseEstimator):
 
     Notes
     -----
-    Requirements on the data, each checked with a ``ValueError``: at least two groups, at
-    least two members per group, finite values, no constant feature, full column rank, and
-    ``n_features <= n_samples - n_groups`` (otherwise E is singular and Wilks' lambda is 0:
-    reduce with ``PCA(n_components <= n_samples - n_groups)`` first).
+    Checked with a ``ValueError``: at least two groups of at least two members, finite X;
+    covariates without missing values, without constant or linearly dependent columns, not
+    collinear with the group, and ``n - (covariates + groups) >= 1``. MANOVA also needs no
+    constant feature, full column rank and ``n_features <= n - covariates - groups``
+    (reduce with PCA first).
     """
 
     _parameter_constraints = {
+        "test": [StrOptions({"manova", "permanova"})],
         "statistic": [StrOptions(set(STATISTICS))],
+        "metric": [str, callable],
         "n_permutations": [Interval(Integral, 1, None, closed="left")],
         "score_pvalue": [StrOptions({"manova", "permutation"})],
         "tie_break": [StrOptions({"manova"}), None],
         "random_state": ["random_state", np.random.Generator],
     }
 
-    def __init__(self, statistic="wilks", n_permutations=1000, score_pvalue="manova",
-                 tie_break="manova", random_state=None):
+    def __init__(self, *, test="manova", statistic="wilks", metric="euclidean",
+                 n_permutations=1000, score_pvalue="manova", tie_break="manova",
+                 random_state=None):
+        self.test = test
         self.statistic = statistic
+        self.metric = metric
         self.n_permutations = n_permutations
         self.score_pvalue = score_pvalue
         self.tie_break = tie_break
@@ -373,70 +267,124 @@ class GroupShapeTest(BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.target_tags.required = True
         tags.requires_fit = True
+        tags.input_tags.pairwise = self.test == "permanova" and self.metric == "precomputed"
         return tags
 
     @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y):
-        """Run the MANOVA and the permutation test.
+    def fit(self, X, y, covariates=None):
+        """Run the test of the group term (and, for three or more groups, the pairwise tests).
 
         Parameters
         ----------
         X : array-like of shape (n_samples, n_features)
-            Descriptors, typically PCA scores.
+            Descriptors (PCA scores for MANOVA; any width for PERMANOVA), or an (n, n)
+            distance matrix with ``metric="precomputed"``.
         y : array-like of shape (n_samples,)
             Group labels (any hashable, sortable type).
+        covariates : array-like or DataFrame of shape (n_samples, n_covariates), optional
+            Numeric columns as they are; categorical columns (category, object, string or
+            bool dtype) one-hot encoded, first sorted level as the reference.
 
         Returns
         -------
         self : GroupShapeTest
         """
         X, y = validate_data(self, X, y, dtype=np.float64, ensure_min_samples=2)
-        classes, codes, counts = self._check_groups(y)
-        self._check_features(X, n_groups=len(classes))
-        Z = _whiten(X)
-        observed_theta, observed_complement = _between_eigenvalues(
-            Z, codes, counts, np.arange(len(codes))[None])
-        if observed_complement.min() <= 1e-12:
-            raise ValueError("the within-group SSCP matrix E is singular: some direction has no "
-                             "within-group variation; reduce the features, e.g. with PCA")
-        observed = _statistics_from_eigenvalues(observed_theta, observed_complement)
-        permutations = draw_permutations(len(codes), self.n_permutations, self.random_state)
-        null = _statistics_from_eigenvalues(*_between_eigenvalues(Z, codes, counts, permutations))
-
+        classes, codes, counts = check_groups(y)
+        encoded = encode_covariates(covariates, len(codes))
+        design = build_design(codes, len(classes), encoded)
+        rng = as_generator(self.random_state)
+        try:
+            if self.test == "manova":
+                self._check_features(X, design, len(classes))
+                outcome = _manova_test(X, codes, counts, encoded, design, self.statistic,
+                                       self.n_permutations, rng)
+                data = X
+            else:
+                data = _permanova.distance_matrix(X, self.metric)
+                outcome = _permanova_test(data, codes, counts, design, self.n_permutations,
+                                          rng, labels_only=encoded.n_columns == 0)
+            self._set_results(outcome, encoded, design, codes, len(classes))
+            self.pairwise_ = (self._pairwise(data, codes, classes, encoded, rng)
+                              if len(classes) > 2 else None)
+        except MemoryError as exc:
+            raise ValueError(
+                f"GroupShapeTest ran out of memory on X of shape {X.shape} with "
+                f"n_permutations={self.n_permutations:,} (test={self.test!r}); use fewer "
+                f"samples, features or permutations") from exc
         self.classes_, self.group_counts_, self.n_groups_ = classes, counts, len(classes)
-        # MANOVA and D^2 are invariant under invertible affine maps of the features, so
-        # statsmodels gets the whitened basis: on raw descriptors whose PCA scores span many
-        # orders of magnitude its rank tolerance miscounts the degrees of freedom.
-        basis = Z * math.sqrt(len(codes) - 1)
-        self.manova_ = _manova_table(basis, codes, len(classes), observed_theta)
-        row = self.manova_.loc[MANOVA_ROWS[self.statistic]]
-        self.statistic_ = float(row["Value"])
-        self.pvalue_ = float(row["Pr > F"])
-        self.permutation_pvalues_ = pd.Series(
-            {s: (1 + _count_as_extreme(null[s], observed[s][0], s)) / (1 + self.n_permutations)
-             for s in STATISTICS}, name="permutation p")
-        self.permutation_pvalue_ = float(self.permutation_pvalues_[self.statistic])
-        self.null_distribution_ = null[self.statistic]
-        self.partial_eta_squared_ = _partial_eta_squared(self.manova_, self.statistic)
-        self.mahalanobis_d2_ = _mahalanobis_d2(basis, codes) if len(classes) == 2 else None
-        self._fit_data = (X, y)
+        self.formula_ = model_formula(encoded.names)
+        self.covariate_names_ = list(encoded.names)
+        self.covariate_columns_ = list(encoded.columns)
+        self._fit_data = (X.copy(), np.asarray(y).copy())
         return self
 
-    @staticmethod
-    def _check_groups(y):
-        if pd.isna(pd.Series(y, dtype=object)).any():
-            raise ValueError("y contains missing group labels (NaN/None)")
-        classes, codes, counts = _encode_groups(y)
-        if len(classes) < 2:
-            raise ValueError(f"a group test needs at least two groups; y has only "
-                             f"{len(classes)}: {list(classes)}")
-        singletons = classes[counts < 2]
-        if len(singletons):
-            raise ValueError(f"every group needs at least two members; group(s) "
-                             f"{list(singletons)} have only one")
-        return classes, codes, counts
+    def _set_results(self, outcome: _Outcome, covariates, design, codes, n_groups):
+        self.null_distribution_ = outcome.null
+        self.n_permutations_ = int(outcome.plan.n_evaluated)
+        self.exact_ = bool(outcome.plan.exact)
+        self._pvalue_denominator = outcome.plan.pvalue_denominator
+        self.z_ = float(outcome.z)
+        if self.test == "manova":
+            theta, complement = outcome.extra["theta"], outcome.extra["complement"]
+            self.manova_ = _manova.manova_table(theta, self.n_features_in_, n_groups,
+                                                design.df_resid)
+            self.statistic_ = float(self.manova_.loc[MANOVA_ROWS[self.statistic], "Value"])
+            self.log10_pvalue_ = _manova.log10_manova_pvalue(self.manova_, self.statistic)
+            self.pvalue_ = max(10.0 ** self.log10_pvalue_, PVALUE_FLOOR)
+            self.permutation_pvalues_ = pd.Series(outcome.pvalues, name="permutation p")[
+                list(STATISTICS)]
+            self.partial_eta_squared_ = _manova.partial_eta_squared(self.manova_,
+                                                                    self.statistic)
+            self.mahalanobis_d2_ = (_manova.mahalanobis_d2(theta[0], complement[0], codes,
+                                                           design)
+                                    if n_groups == 2 else None)
+            self.r2_ = None
+        else:
+            ss = outcome.extra
+            self.manova_ = None
+            self.statistic_ = outcome.observed[PSEUDO_F]
+            self.permutation_pvalues_ = pd.Series(outcome.pvalues, name="permutation p")
+            self.pvalue_ = float(self.permutation_pvalues_[PSEUDO_F])
+            self.log10_pvalue_ = math.log10(self.pvalue_)
+            self.r2_ = ss["ss_group"] / ss["ss_total"]
+            self.partial_eta_squared_ = ss["ss_group"] / (ss["ss_group"] + ss["ss_resid"])
+            self.mahalanobis_d2_ = None
+        self.permutation_pvalue_ = float(self.permutation_pvalues_.iloc[0]
+                                         if self.test == "permanova"
+                                         else self.permutation_pvalues_[self.statistic])
 
-    def _check_features(self, X, n_groups):
+    def _pairwise(self, data, codes, classes, covariates: Covariates, rng) -> pd.DataFrame:
+        """Every pair of groups, tested like the omnibus test on those groups' samples."""
+        rows = []
+        for first, second in combinations(range(len(classes)), 2):
+            rows_idx = np.flatnonzero((codes == first) | (codes == second))
+            sub_codes = (codes[rows_idx] == second).astype(np.intp)
+            counts = np.bincount(sub_codes, minlength=2)
+            sub_cov = Covariates(covariates.matrix[rows_idx], covariates.names,
+                                 covariates.columns)
+            pair = f"{classes[first]!r} vs {classes[second]!r}"
+            try:
+                design = build_design(sub_codes, 2, sub_cov, strict=False)
+                if self.test == "manova":
+                    self._check_features(data[rows_idx], design, 2)
+                    outcome = _manova_test(data[rows_idx], sub_codes, counts, sub_cov, design,
+                                           self.statistic, self.n_permutations, rng)
+                    name = self.statistic
+                else:
+                    outcome = _permanova_test(data[np.ix_(rows_idx, rows_idx)], sub_codes,
+                                              counts, design, self.n_permutations, rng,
+                                              labels_only=sub_cov.n_columns == 0)
+                    name = PSEUDO_F
+            except ValueError as exc:
+                raise ValueError(f"pairwise test {pair}: {exc}") from exc
+            rows.append([classes[first], classes[second], int(counts[0]), int(counts[1]),
+                         outcome.observed[name], outcome.pvalues[name]])
+        table = pd.DataFrame(rows, columns=PAIRWISE_COLUMNS[:-1])
+        table["holm_pvalue"] = holm(table["permutation_pvalue"].to_numpy())
+        return table
+
+    def _check_features(self, X, design: Design, n_groups):
         names = getattr(self, "feature_names_in_", None)
         constant = np.flatnonzero(np.ptp(X, axis=0) == 0)
         if len(constant):
@@ -444,35 +392,49 @@ class GroupShapeTest(BaseEstimator):
             raise ValueError(f"X has constant feature(s) {which} (zero variance); drop them or "
                              f"reduce X with PCA first")
         n_samples, n_features = X.shape
-        if n_features > n_samples - n_groups:
+        n_covariates = design.reduced.shape[1] - 1
+        df = design.df_resid
+        if n_features > df:
+            covs = f" - {n_covariates} covariates" if n_covariates else ""
             raise ValueError(
                 f"too many features for the sample size: {n_features} features but only "
-                f"n_samples - n_groups = {n_samples} - {n_groups} = {n_samples - n_groups} "
-                f"residual degrees of freedom, so the within-group SSCP matrix is singular "
-                f"(Wilks' lambda = 0); reduce X first, e.g. with "
-                f"PCA(n_components<={n_samples - n_groups})"
-            )
+                f"n_samples{' - n_covariates' if n_covariates else ''} - n_groups = "
+                f"{n_samples}{covs} - {n_groups} = {df} residual degrees of freedom, so the "
+                f"within-group SSCP matrix is singular (Wilks' lambda = 0); reduce X first, "
+                f"e.g. with PCA(n_components<={df}), or use test='permanova'")
 
-    def _fitted_on(self, X, y) -> GroupShapeTest:
-        """This estimator if it was fitted on (X, y), else a clone fitted on them."""
+    # -- scoring ---------------------------------------------------------------------------
+
+    def _check_fitted_data(self, X, y):
+        """Raise unless (X, y) are the data of the fit (up to rounding)."""
         check_is_fitted(self)
-        X_fit, y_fit = self._fit_data
         X = validate_data(self, X, reset=False, dtype=np.float64)
         y = np.asarray(y)
-        if X.shape == X_fit.shape and np.array_equal(X, X_fit) and np.array_equal(y, y_fit):
-            return self
-        return clone(self).fit(X, y)
+        X_fit, y_fit = self._fit_data
+        scale = max(float(np.abs(X_fit).max(initial=0.0)), np.finfo(np.float64).tiny)
+        same = (X.shape == X_fit.shape and y.shape == y_fit.shape and np.array_equal(y, y_fit)
+                and float(np.abs(X - X_fit).max(initial=0.0)) <= SAME_DATA_RTOL * scale)
+        if same:
+            return
+        groups = pd.unique(pd.Series(y, dtype=object))
+        one_group = (f"; this y holds a single group ({groups[0]!r}), as a cross-validation "
+                     f"fold can" if len(groups) == 1 else "")
+        raise ValueError(
+            f"GroupShapeTest.score measures the group difference of the data it was fitted "
+            f"on, and got other data (X of shape {X.shape}, fitted on {X_fit.shape})"
+            f"{one_group}. A group test has no held-out score, so splitters such as KFold do "
+            f"not apply: {WHOLE_DATA_HINT} (sklearn_gsgw.stats.WholeDataSplit, train = test = "
+            f"all samples)")
 
     def neg_log10_pvalue(self, X, y, *, pvalue=None, statistic=None, tie_break="default"):
-        """``-log10`` of a p-value of the group test on (X, y); higher = stronger difference.
+        """``-log10`` of a p-value of the fitted group test; higher = stronger difference.
 
         Parameters
         ----------
         X : array-like of shape (n_samples, n_features)
         y : array-like of shape (n_samples,)
-            When (X, y) is the data the estimator was fitted on (as with
-            :class:`WholeDataSplit`), the fitted results are reused; otherwise the test is
-            run afresh on (X, y) with the same parameters.
+            Must be the data the estimator was fitted on (as with :class:`WholeDataSplit`);
+            other data raise a ``ValueError``.
         pvalue : {"manova", "permutation"} or None
             Defaults to ``score_pvalue``.
         statistic : {"wilks", "pillai", "hotelling-lawley", "roy"} or None
@@ -484,210 +446,49 @@ class GroupShapeTest(BaseEstimator):
         -------
         float
         """
-        fitted = self._fitted_on(X, y)
+        self._check_fitted_data(X, y)
         pvalue = self.score_pvalue if pvalue is None else pvalue
         statistic = self.statistic if statistic is None else statistic
         tie_break = self.tie_break if tie_break == "default" else tie_break
         if statistic not in STATISTICS or pvalue not in ("manova", "permutation"):
             raise ValueError(f"unknown statistic {statistic!r} or p-value {pvalue!r}")
-        manova_score = _neg_log10_manova_p(fitted.manova_, statistic)
+        if self.test == "permanova":
+            return float(-math.log10(self.permutation_pvalue_))
+        manova_score = -_manova.log10_manova_pvalue(self.manova_, statistic)
         if pvalue == "manova":
-            return manova_score
-        score = -math.log10(fitted.permutation_pvalues_[statistic])
+            return float(manova_score)
+        score = -math.log10(self.permutation_pvalues_[statistic])
         if tie_break == "manova":
-            score += _tie_break_weight(fitted.n_permutations) * manova_score / (1 + manova_score)
+            weight = 0.1 * math.log10(1.0 + 1.0 / (self._pvalue_denominator - 1))
+            score += weight * manova_score / (1 + manova_score)
         return float(score)
 
     def score(self, X, y):
-        """``-log10 p`` of the group test on (X, y): higher means a stronger group difference.
+        """``-log10 p`` of the fitted group test: higher means a stronger group difference.
 
         With ``score_pvalue="manova"`` the p is the F-approximation p of ``statistic``
-        (computed through the log survival function, so p-values below 1e-300 still rank).
-        With ``score_pvalue="permutation"`` it is the permutation p, which takes the values
-        ``k / (B + 1)``, ``k = 1..B+1`` (B = ``n_permutations``): many settings of a sweep can
-        sit at the floor ``1 / (B + 1)``. With ``tie_break="manova"`` the score is
+        (through the log survival function: finite and ordered even below 1e-308). With
+        ``score_pvalue="permutation"`` it is the permutation p, which takes the values
+        ``k / N`` (``N = n_permutations + 1``, or the enumeration size): many settings of a
+        sweep can sit at the floor ``1 / N``. With ``tie_break="manova"`` the score is
 
             ``-log10 p_perm + delta * q / (1 + q)``, ``q = -log10 p_manova``,
-            ``delta = 0.1 * log10(1 + 1 / B)``,
+            ``delta = 0.1 * log10(1 + 1 / (N - 1))``,
 
         so equal permutation p-values are ordered by the MANOVA p while distinct permutation
-        p-values keep their order (``delta`` is a tenth of the smallest gap between two
-        attainable ``-log10 p_perm``).
+        p-values keep their order. With ``test="permanova"`` the score is ``-log10`` of the
+        permutation p.
 
         Parameters
         ----------
         X : array-like of shape (n_samples, n_features)
         y : array-like of shape (n_samples,)
+            The fitted data: a group test has no held-out score, so other data (a
+            cross-validation fold) raise a ``ValueError`` that points to
+            :class:`WholeDataSplit`.
 
         Returns
         -------
         float
         """
         return self.neg_log10_pvalue(X, y)
-
-
-def _tie_break_weight(n_permutations: int) -> float:
-    return 0.1 * math.log10(1.0 + 1.0 / n_permutations)
-
-
-# ---------------------------------------------------------------------------------------------
-# Whole-cohort model selection
-# ---------------------------------------------------------------------------------------------
-
-
-class WholeDataSplit(BaseCrossValidator):
-    """A single "split" whose training and test sets are both all samples.
-
-    For population studies, where ``GridSearchCV`` should rank descriptor settings by the
-    group difference measured on the whole cohort (``GridSearchCV(pipe, grid,
-    cv=WholeDataSplit(), scoring=group_test_scoring(), refit=...)``). It is not a
-    generalization estimate: the chosen setting is the one that separates *this* cohort best,
-    and p-values of the best setting are optimistically biased by the selection (correct them,
-    e.g. with :func:`correct_pvalues` over all settings, or confirm on new data).
-    """
-
-    def get_n_splits(self, X=None, y=None, groups=None):
-        """Always 1."""
-        return 1
-
-    def split(self, X, y=None, groups=None):
-        """Yield ``(indices, indices)`` once, with ``indices = arange(n_samples)``."""
-        indices = np.arange(_num_samples(X))
-        yield indices, indices
-
-    def _iter_test_indices(self, X=None, y=None, groups=None):
-        yield np.arange(_num_samples(X))
-
-    def __repr__(self):
-        return "WholeDataSplit()"
-
-
-class _GroupTestScorer:
-    """Callable ``scorer(estimator, X, y) -> -log10 p`` for ``GridSearchCV(scoring=...)``."""
-
-    def __init__(self, pvalue, statistic, tie_break):
-        self.pvalue = pvalue
-        self.statistic = statistic
-        self.tie_break = tie_break
-
-    def __call__(self, estimator, X, y):
-        final = estimator
-        if hasattr(estimator, "steps"):
-            final = estimator.steps[-1][1]
-            if len(estimator.steps) > 1:
-                X = estimator[:-1].transform(X)
-        if not isinstance(final, GroupShapeTest):
-            raise TypeError(f"a group-test scorer needs a GroupShapeTest or a Pipeline ending in "
-                            f"one, got {type(final).__name__}")
-        return final.neg_log10_pvalue(X, y, pvalue=self.pvalue, statistic=self.statistic,
-                                      tie_break=self.tie_break)
-
-    def __repr__(self):
-        return (f"make_group_test_scorer(pvalue={self.pvalue!r}, statistic={self.statistic!r}, "
-                f"tie_break={self.tie_break!r})")
-
-
-def make_group_test_scorer(pvalue="manova", statistic=None, tie_break="manova"):
-    """A scorer returning ``-log10 p`` of the group test, for ``GridSearchCV(scoring=...)``.
-
-    Parameters
-    ----------
-    pvalue : {"manova", "permutation"}, default="manova"
-    statistic : {"wilks", "pillai", "hotelling-lawley", "roy"} or None, default=None
-        None uses the estimator's ``statistic``.
-    tie_break : {"manova"} or None, default="manova"
-        Only for ``pvalue="permutation"``: see :meth:`GroupShapeTest.score`.
-
-    Returns
-    -------
-    callable
-        ``scorer(estimator, X, y)`` where ``estimator`` is a fitted :class:`GroupShapeTest` or a
-        Pipeline ending in one. The p-value is recovered as ``10 ** -score`` (exactly for the
-        MANOVA p; within a relative ``1 - (1 + 1/B)^-0.1 < 0.1 / B`` with the tie-break).
-    """
-    if pvalue not in ("manova", "permutation"):
-        raise ValueError(f"pvalue must be 'manova' or 'permutation', got {pvalue!r}")
-    if statistic is not None and statistic not in STATISTICS:
-        raise ValueError(f"statistic must be one of {STATISTICS} or None, got {statistic!r}")
-    if tie_break not in ("manova", None):
-        raise ValueError(f"tie_break must be 'manova' or None, got {tie_break!r}")
-    return _GroupTestScorer(pvalue, statistic, tie_break)
-
-
-def group_test_scoring(statistic=None, tie_break="manova"):
-    """Scorers for multi-metric ``GridSearchCV``: both p-values of every setting in ``cv_results_``.
-
-    Each scorer returns ``-log10 p`` (larger is better, as scikit-learn maximizes)
-    of a fitted pipeline ending in :class:`GroupShapeTest`.
-
-    Parameters
-    ----------
-    statistic : {"wilks", "pillai", "hotelling-lawley", "roy"} or None, default=None
-        The MANOVA statistic; None keeps the test's own.
-    tie_break : {"manova"} or None, default="manova"
-        Passed to :func:`make_group_test_scorer` for both scorers.
-
-    Returns
-    -------
-    dict
-        ``{"neg_log10_p_manova": ..., "neg_log10_p_permutation": ...}``; use with
-        ``refit="neg_log10_p_manova"`` (or the other key). ``cv_results_`` then holds
-        ``mean_test_neg_log10_p_manova`` etc., and ``10 ** -value`` is the p-value.
-    """
-    return {
-        "neg_log10_p_manova": make_group_test_scorer("manova", statistic, tie_break),
-        "neg_log10_p_permutation": make_group_test_scorer("permutation", statistic, tie_break),
-    }
-
-
-# ---------------------------------------------------------------------------------------------
-# Multiple comparisons
-# ---------------------------------------------------------------------------------------------
-
-
-def _correct_flat(values: np.ndarray, method: str, alpha: float) -> np.ndarray:
-    out = np.full(values.shape, np.nan)
-    finite = ~np.isnan(values)
-    if finite.any():
-        out[finite] = multipletests(values[finite], alpha=alpha, method=method)[1]
-    return out
-
-
-def correct_pvalues(pvalues, method="holm", *, alpha=0.05, axis=None):
-    """Adjust a family of p-values for multiple comparisons (statsmodels ``multipletests``).
-
-    Parameters
-    ----------
-    pvalues : array-like, Series or DataFrame
-        p-values in [0, 1]; NaN entries (tests not run) are left out of the family and stay
-        NaN.
-    method : str, default="holm"
-        Any method of ``statsmodels.stats.multitest.multipletests``: "holm" (family-wise
-        error), "fdr_bh" (Benjamini-Hochberg false discovery rate), "bonferroni", "sidak",
-        "holm-sidak", "simes-hochberg", "hommel", "fdr_by", "fdr_tsbh", "fdr_tsbky".
-    alpha : float, default=0.05
-        Only used by the two-stage FDR methods.
-    axis : None, 0 or 1, default=None
-        For 2-D input: None corrects all entries as one family; 0 each column separately;
-        1 each row separately.
-
-    Returns
-    -------
-    Same type and shape as ``pvalues`` (index and columns preserved), adjusted p-values.
-    """
-    values = np.asarray(pvalues, dtype=np.float64)
-    finite = values[~np.isnan(values)]
-    if np.any((finite < 0) | (finite > 1)):
-        raise ValueError("p-values must lie in [0, 1]")
-    if axis is None or values.ndim < 2:
-        adjusted = _correct_flat(values.ravel(), method, alpha).reshape(values.shape)
-    elif axis in (0, 1) and values.ndim == 2:
-        adjusted = np.apply_along_axis(_correct_flat, axis, values, method, alpha)
-    else:
-        raise ValueError(f"axis must be None, 0 or 1 for 2-D p-values, got {axis!r}")
-    if isinstance(pvalues, pd.DataFrame):
-        return pd.DataFrame(adjusted, index=pvalues.index, columns=pvalues.columns)
-    if isinstance(pvalues, pd.Series):
-        return pd.Series(adjusted, index=pvalues.index, name=pvalues.name)
-    return adjusted
-

@@ -1,0 +1,29 @@
+"""Group shape tests: MANOVA/MANCOVA and PERMANOVA of the group term, permutation engines
+(label and Freedman-Lane), multiple testing, and whole-cohort scoring.
+
+The question of a population study -- "do the shapes of the groups differ, after size,
+age, ...?" -- is answered by :class:`GroupShapeTest`, which doubles as the last step of a
+scikit-learn ``Pipeline`` whose :meth:`~GroupShapeTest.score` is ``-log10 p``, so that
+``GridSearchCV`` with :class:`WholeDataSplit` ranks descriptor settings by group difference.
+
+Modules: ``design`` (group codes, covariate encoding, model bases), ``manova``,
+``permanova``, ``permutation`` (drawing and enumerating relabelings in chunks, p-values),
+``group_test`` (the estimator), ``multiple_testing``, ``scoring``. The maths is in
+``docs/stats.md``.
+"""
+
+from .group_test import GroupShapeTest
+from .manova import EIGENVALUE_TOL, MANOVA_ROWS, STATISTICS, permuted_statistics
+from .multiple_testing import correct_pvalues
+from .permutation import TIE_RTOL, draw_permutations
+from .scoring import WholeDataSplit, group_test_scoring, make_group_test_scorer
+
+__all__ = [
+    "GroupShapeTest",
+    "WholeDataSplit",
+    "correct_pvalues",
+    "draw_permutations",
+    "group_test_scoring",
+    "make_group_test_scorer",
+    "permuted_statistics",
+]

@@ -1,0 +1,203 @@
+"""The linear design of a group test: group codes, covariates, and the two model bases.
+
+A group test compares the *reduced* model ``shape ~ covariates`` (design ``X_0 = [1, C]``)
+with the *full* model ``shape ~ covariates + group`` (``X_1 = [1, C, D]``, ``D`` the
+treatment dummies of groups 1..g-1). Everything downstream needs only two orthonormal bases:
+``Q_0`` of ``col(X_0)`` and ``Q_g`` of ``col((I - H_0) D)``, the part of the group dummies
+that the covariates do not explain (``H_0 = Q_0 Q_0^T``), so that the hat matrix of the group
+term after the covariates is ``H_1 - H_0 = Q_g Q_g^T``.
+
+Covariates: numeric columns enter as they are; categorical columns (pandas ``category``,
+``object``, ``string`` or ``bool``) are one-hot encoded with the first (sorted) level dropped
+as the reference, the treatment coding of ``C(column)`` in a formula.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+# Columns of a design whose singular values fall below this (relative to the largest, times
+# max(n, k)) count as linearly dependent, as in numpy.linalg.matrix_rank.
+_RANK_EPS = np.finfo(np.float64).eps
+
+WHOLE_DATA_HINT = ("under cross-validation, score the test on the whole cohort with "
+                   "cv=WholeDataSplit()")
+
+
+def encode_groups(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sorted classes, integer codes (n,) and group counts of the labels ``y``."""
+    classes, codes, counts = np.unique(np.asarray(y), return_inverse=True, return_counts=True)
+    return classes, codes.ravel(), counts
+
+
+def check_groups(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`encode_groups` after checking: no missing labels, >= 2 groups of >= 2 members."""
+    if pd.isna(pd.Series(y, dtype=object)).any():
+        raise ValueError("y contains missing group labels (NaN/None)")
+    classes, codes, counts = encode_groups(y)
+    if len(classes) < 2:
+        raise ValueError(f"a group test needs at least two groups; y has only "
+                         f"{len(classes)}: {list(classes)} ({WHOLE_DATA_HINT})")
+    singletons = classes[counts < 2]
+    if len(singletons):
+        raise ValueError(f"every group needs at least two members; group(s) "
+                         f"{list(singletons)} have only one ({WHOLE_DATA_HINT})")
+    return classes, codes, counts
+
+
+@dataclass(frozen=True)
+class Covariates:
+    """Encoded covariates: ``matrix`` (n, c) float64, the original ``names`` (one per input
+    column) and the encoded ``columns`` (one per matrix column, e.g. ``"site[T.B]"``)."""
+
+    matrix: np.ndarray
+    names: list
+    columns: list
+
+    @property
+    def n_columns(self) -> int:
+        return self.matrix.shape[1]
+
+
+def _is_categorical(column: pd.Series) -> bool:
+    return (isinstance(column.dtype, pd.CategoricalDtype) or column.dtype == bool
+            or pd.api.types.is_object_dtype(column) or pd.api.types.is_string_dtype(column))
+
+
+def _as_frame(covariates, n_samples: int) -> pd.DataFrame:
+    if isinstance(covariates, pd.Series):
+        covariates = covariates.to_frame()
+    if isinstance(covariates, pd.DataFrame):
+        frame = covariates.reset_index(drop=True)
+        frame.columns = [str(c) for c in frame.columns]
+    else:
+        values = np.asarray(covariates)
+        if values.ndim == 1:
+            values = values[:, None]
+        if values.ndim != 2:
+            raise ValueError(f"covariates must be 2-D (n_samples, n_covariates); got an array "
+                             f"of shape {values.shape}")
+        frame = pd.DataFrame(values, columns=[f"covariate{j}" for j in range(values.shape[1])])
+        frame = frame.infer_objects()
+    if len(frame) != n_samples:
+        raise ValueError(f"covariates have {len(frame)} rows but X has {n_samples} samples")
+    if frame.shape[1] == 0:
+        raise ValueError("covariates have no columns; pass covariates=None for none")
+    return frame
+
+
+def _encode_column(name: str, column: pd.Series) -> tuple[np.ndarray, list]:
+    missing = np.flatnonzero(pd.isna(column).to_numpy())
+    if len(missing):
+        raise ValueError(f"covariate {name!r} has missing values (NaN/None) at rows "
+                         f"{missing[:10].tolist()}; drop or impute those samples first")
+    if _is_categorical(column):
+        levels = sorted(pd.unique(column.astype(object)), key=str)
+        if len(levels) < 2:
+            raise ValueError(f"covariate {name!r} is constant (one level {levels[0]!r}): it "
+                             f"carries no information; drop it")
+        values = column.astype(object).to_numpy()
+        dummies = np.column_stack([values == level for level in levels[1:]]).astype(np.float64)
+        return dummies, [f"{name}[T.{level}]" for level in levels[1:]]
+    try:
+        values = column.to_numpy(dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"covariate {name!r} is neither numeric nor categorical: {exc}") from exc
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"covariate {name!r} has infinite values at rows "
+                         f"{np.flatnonzero(~np.isfinite(values))[:10].tolist()}")
+    if np.ptp(values) <= 1e-12 * np.abs(values).max():
+        raise ValueError(f"covariate {name!r} is constant ({values[0]:g}): it is collinear "
+                         f"with the intercept; drop it")
+    return values[:, None], [name]
+
+
+def encode_covariates(covariates, n_samples: int) -> Covariates:
+    """Check and encode covariates (array-like or DataFrame of shape (n, c), or None).
+
+    Raises a ``ValueError`` for a wrong number of rows, missing or infinite values, a
+    constant column, or a non-numeric column that is not categorical.
+    """
+    if covariates is None:
+        return Covariates(np.empty((n_samples, 0)), [], [])
+    frame = _as_frame(covariates, n_samples)
+    blocks, columns = [], []
+    for name in frame.columns:
+        block, names = _encode_column(name, frame[name])
+        blocks.append(block)
+        columns.extend(names)
+    return Covariates(np.column_stack(blocks), list(frame.columns), columns)
+
+
+def _orthonormal_basis(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal basis of col(A) (thin SVD) and the singular values."""
+    U, s, _ = np.linalg.svd(A, full_matrices=False)
+    tol = s.max(initial=0.0) * max(A.shape) * _RANK_EPS
+    return U[:, s > tol], s
+
+
+def _unit_columns(A: np.ndarray) -> np.ndarray:
+    norms = np.linalg.norm(A, axis=0)
+    return A / np.where(norms > 0, norms, 1.0)
+
+
+def group_dummies(codes: np.ndarray, n_groups: int) -> np.ndarray:
+    """Treatment dummies (n, g - 1) of groups 1..g-1 (group 0 is the reference)."""
+    return (codes[:, None] == np.arange(1, n_groups)[None, :]).astype(np.float64)
+
+
+@dataclass(frozen=True)
+class Design:
+    """Orthonormal bases of the reduced model (``reduced``, (n, k_0), intercept first) and of
+    the group term after it (``group``, (n, g - 1)); ``df_resid = n - k_0 - (g - 1)``."""
+
+    reduced: np.ndarray
+    group: np.ndarray
+
+    @property
+    def df_resid(self) -> int:
+        return self.reduced.shape[0] - self.reduced.shape[1] - self.group.shape[1]
+
+
+def build_design(codes: np.ndarray, n_groups: int, covariates: Covariates, *,
+                 strict: bool = True) -> Design:
+    """The bases ``Q_0`` of ``[1, C]`` and ``Q_g`` of ``(I - H_0) D``.
+
+    With ``strict`` (the omnibus test) linearly dependent covariates, covariates collinear
+    with the group and ``n - (covariates + groups) < 1`` are ``ValueError``; without it (the
+    pairwise subsets) dependent covariate columns just add nothing to the reduced model.
+    Columns are scaled to unit norm before the rank checks, so they are scale-invariant.
+    """
+    n = len(codes)
+    intercept = np.full((n, 1), 1.0 / np.sqrt(n))
+    reduced_columns = np.column_stack([intercept, _unit_columns(covariates.matrix)])
+    Q0, s0 = _orthonormal_basis(reduced_columns)
+    if strict and Q0.shape[1] < reduced_columns.shape[1]:
+        raise ValueError(f"the covariates {covariates.columns} are linearly dependent (with "
+                         f"each other or the intercept: rank {Q0.shape[1]} of "
+                         f"{reduced_columns.shape[1]} columns with the intercept); drop the "
+                         f"redundant ones")
+    dummies = group_dummies(codes, n_groups)
+    residual = dummies - Q0 @ (Q0.T @ dummies)
+    scale = np.linalg.norm(dummies, axis=0)
+    Qg, sg = _orthonormal_basis(residual / scale)
+    if Qg.shape[1] < n_groups - 1 or (sg.min(initial=1.0) < 1e-8):
+        raise ValueError(f"the covariates {covariates.columns} are collinear with the group: "
+                         f"after them the group term has (almost) no variation left (smallest "
+                         f"relative singular value {sg.min(initial=0.0):.1e}), so the group "
+                         f"effect cannot be separated from theirs")
+    design = Design(Q0, Qg)
+    if design.df_resid < 1:
+        raise ValueError(
+            f"too few samples for the model: n - (covariates + groups) = {n} - "
+            f"({Q0.shape[1] - 1} + {n_groups}) = {design.df_resid} < 1 residual degree of "
+            f"freedom; use fewer covariates or more samples")
+    return design
+
+
+def model_formula(covariate_names) -> str:
+    """``"shape ~ age + height + group"`` (the group term is tested after the covariates)."""
+    return "shape ~ " + " + ".join([*covariate_names, "group"])

@@ -1,0 +1,275 @@
+"""MANOVA and MANCOVA of the group term: eigenvalues, the four statistics, the F table.
+
+With the reduced model ``Y ~ covariates`` (hat matrix ``H_0``) and the full model
+``Y ~ covariates + group`` (``H_1``), the error and hypothesis SSCP matrices of the group term
+are ``E = Y^T (I - H_1) Y`` and ``H = Y^T (H_1 - H_0) Y``; the statistics are functions of the
+eigenvalues theta of ``(E + H)^-1 H``. All of them are invariant under invertible affine maps
+of Y, so the residuals of the reduced model are whitened once: ``U`` (n, p), the orthonormal
+left singular vectors of ``(I - H_0) Y``, for which ``E + H = I``. Without covariates ``U`` is
+the whitened centered data and ``H_w = sum_k S_k S_k^T / n_k`` (group sums ``S_k`` of the rows
+of U); with covariates the Freedman-Lane engine below evaluates permuted designs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from scipy import special
+from scipy import stats as sps
+from statsmodels.multivariate.multivariate_ols import multivariate_stats
+
+from .design import Covariates, Design, build_design, check_groups, encode_covariates
+from .permutation import chunk_size
+
+STATISTICS = ("wilks", "pillai", "hotelling-lawley", "roy")
+
+# Row labels of statsmodels' ``mv_test()`` table for each statistic.
+MANOVA_ROWS = {
+    "wilks": "Wilks' lambda",
+    "pillai": "Pillai's trace",
+    "hotelling-lawley": "Hotelling-Lawley trace",
+    "roy": "Roy's greatest root",
+}
+
+# statsmodels' ``multivariate_stats`` drops eigenvalues of (E + H)^-1 H below this tolerance.
+EIGENVALUE_TOL = 1e-8
+
+# p-values are reported no smaller than the smallest positive normal float.
+PVALUE_FLOOR = np.finfo(np.float64).tiny
+
+
+def whiten_residuals(Y: np.ndarray, design: Design) -> np.ndarray:
+    """``U`` (n, p): orthonormal basis of the reduced-model residuals ``(I - H_0) Y``.
+
+    Raises a ``ValueError`` when the residuals have numerical rank below p (singular values
+    above ``max(n, p) eps s_max``, as ``numpy.linalg.matrix_rank``).
+    """
+    Q0 = design.reduced
+    residuals = Y - Q0 @ (Q0.T @ Y)
+    U, s, _ = np.linalg.svd(residuals, full_matrices=False)
+    tol = s.max(initial=0.0) * max(residuals.shape) * np.finfo(np.float64).eps
+    rank = int((s > tol).sum())
+    if rank < Y.shape[1]:
+        what = "after centering" if Q0.shape[1] == 1 else "after removing the covariates"
+        raise ValueError(
+            f"X is rank deficient: rank {rank} < {Y.shape[1]} features {what} (some "
+            f"features are linear combinations of others); reduce it first, e.g. with "
+            f"PCA(n_components<={rank})")
+    return U
+
+
+# -- the label engine (no covariates) ----------------------------------------------------------
+
+def _two_group_eigenvalues(Z, labels, counts):
+    """theta and 1 - theta for two groups; ``labels`` (b, n) holds 0/1 per permutation.
+
+    ``H_w`` has rank one: with ``s = S_0`` (group 0's whitened sum, ``S_1 = -S_0``),
+    ``theta = |s|^2 (1/n_0 + 1/n_1)``. ``1 - theta``, the eigenvalue of ``E_w = I - H_w``
+    along ``s``, is the within-group sum of squares of the projections ``u = Z s/|s|``;
+    computed that way, not as a difference, it keeps its relative accuracy when theta is
+    close to 1 (small Wilks' lambda).
+    """
+    in_first = labels == 0
+    weights = in_first.astype(np.float64)
+    sums = np.einsum("bn,np->bp", weights, Z)
+    squared = np.einsum("bp,bp->b", sums, sums)
+    theta = squared * (1.0 / counts[0] + 1.0 / counts[1])
+    norms = np.sqrt(squared)
+    directions = sums / np.where(norms > 0, norms, 1.0)[:, None]
+    projected = np.einsum("bp,np->bn", directions, Z)
+    first_sums = np.einsum("bn,bn->b", weights, projected)
+    first_means = first_sums / counts[0]
+    second_means = (projected.sum(axis=1) - first_sums) / counts[1]
+    residuals = projected - np.where(in_first, first_means[:, None], second_means[:, None])
+    complement = np.where(norms > 0, np.einsum("bn,bn->b", residuals, residuals), 1.0)
+    return theta[:, None], complement[:, None]  # equal group means: theta = 0, complement 1
+
+
+def _many_group_eigenvalues(Z, labels, counts):
+    """theta (eigenvalues of ``M = N^-1/2 S S^T N^-1/2``, g x g) and ``1 - theta``."""
+    onehot = (labels[:, None, :] == np.arange(len(counts))[None, :, None]).astype(np.float64)
+    scaled_sums = (onehot @ Z) / np.sqrt(counts)[None, :, None]  # N^-1/2 S, (b, g, p)
+    theta = np.linalg.eigvalsh(scaled_sums @ scaled_sums.transpose(0, 2, 1))
+    return theta, 1.0 - theta
+
+
+def _label_eigenvalues(U, codes, counts, permutations):
+    compute = _two_group_eigenvalues if len(counts) == 2 else _many_group_eigenvalues
+    return compute(U, codes[permutations], counts)
+
+
+# -- the Freedman-Lane engine (covariates) -----------------------------------------------------
+
+def _freedman_lane_eigenvalues(U, design, permutations):
+    """theta and 1 - theta of the group term for the permuted designs (b, q).
+
+    Permuting the design rows by ``perm`` (Q_0 and Q_g alike) is the Freedman-Lane
+    permutation of the reduced-model residuals by the inverse permutation. With
+    ``A = Q_0[perm]^T U`` (k_0 x p) and ``B = Q_g[perm]^T U`` (q x p), the permuted
+    ``E + H = I - A^T A`` and ``H = B^T B``; the non-zero eigenvalues of ``(E + H)^-1 H`` are
+    those of the q x q matrix ``K = B B^T + B A^T (I - A A^T)^-1 A B^T`` (Woodbury).
+    """
+    A = np.einsum("bnk,np->bkp", design.reduced[permutations], U)
+    B = np.einsum("bnq,np->bqp", design.group[permutations], U)
+    gram = np.eye(A.shape[1]) - A @ A.transpose(0, 2, 1)
+    cross = B @ A.transpose(0, 2, 1)  # (b, q, k0)
+    K = B @ B.transpose(0, 2, 1) + cross @ np.linalg.solve(gram, cross.transpose(0, 2, 1))
+    theta = K[:, :, 0] if K.shape[1] == 1 else np.linalg.eigvalsh(K)
+    return theta, 1.0 - theta
+
+
+def between_eigenvalues(U, codes, counts, design, permutations, *, covariates: bool):
+    """theta of ``(E + H)^-1 H`` and ``1 - theta`` for each permutation, in chunks.
+
+    Returns two ndarrays of shape (n_permutations, q), q = 1 for two groups, else g
+    (no covariates; one extra zero) or g - 1 (covariates), clipped to [0, 1].
+    """
+    n, g = len(codes), len(counts)
+    width = design.reduced.shape[1] + g if covariates else max(g, U.shape[1])
+    chunk = chunk_size(n, width)
+    compute = ((lambda P: _freedman_lane_eigenvalues(U, design, P)) if covariates
+               else (lambda P: _label_eigenvalues(U, codes, counts, P)))
+    parts = [compute(permutations[start:start + chunk])
+             for start in range(0, len(permutations), chunk)]
+    theta = np.concatenate([theta for theta, _ in parts])
+    complement = np.concatenate([complement for _, complement in parts])
+    return np.clip(theta, 0.0, 1.0), np.clip(complement, 0.0, 1.0)
+
+
+def statistics_from_eigenvalues(theta: np.ndarray, complement: np.ndarray
+                                ) -> dict[str, np.ndarray]:
+    """The four MANOVA statistics from the eigenvalues theta of (E + H)^-1 H (last axis).
+
+    ``complement`` holds ``1 - theta``. Following statsmodels, eigenvalues <=
+    ``EIGENVALUE_TOL`` are dropped, and Roy's greatest root is the largest eigenvalue of
+    ``H E^-1``, i.e. ``max theta / (1 - theta)``.
+    """
+    keep = theta > EIGENVALUE_TOL
+    with np.errstate(divide="ignore"):
+        ratio = np.where(keep, theta / complement, 0.0)
+    return {
+        "wilks": np.prod(np.where(keep, complement, 1.0), axis=-1),
+        "pillai": np.where(keep, theta, 0.0).sum(axis=-1),
+        "hotelling-lawley": ratio.sum(axis=-1),
+        "roy": ratio.max(axis=-1),
+    }
+
+
+def permuted_statistics(X, y, permutations, covariates=None) -> pd.DataFrame:
+    """All four MANOVA statistics of the group term for each given relabeling.
+
+    Without covariates a relabeling gives sample ``i`` the label ``y[perm[i]]``; with
+    covariates it permutes the design rows (labels and covariates), which is the
+    Freedman-Lane permutation of the residuals of ``X ~ covariates`` (see
+    :class:`GroupShapeTest`). The identity row gives the observed statistics.
+
+    Parameters
+    ----------
+    X : array-like of shape (n_samples, n_features)
+        Full column rank after removing the covariates.
+    y : array-like of shape (n_samples,)
+        Group labels.
+    permutations : array-like of int, shape (n_permutations, n_samples)
+    covariates : array-like or DataFrame of shape (n_samples, n_covariates), optional
+
+    Returns
+    -------
+    DataFrame of shape (n_permutations, 4)
+        Columns ``"wilks"``, ``"pillai"``, ``"hotelling-lawley"``, ``"roy"``.
+    """
+    X = np.asarray(X, dtype=np.float64)
+    permutations = np.atleast_2d(np.asarray(permutations, dtype=np.intp))
+    _, codes, counts = check_groups(y)
+    encoded = encode_covariates(covariates, len(codes))
+    design = build_design(codes, len(counts), encoded)
+    U = whiten_residuals(X, design)
+    theta, complement = between_eigenvalues(U, codes, counts, design, permutations,
+                                            covariates=encoded.n_columns > 0)
+    return pd.DataFrame(statistics_from_eigenvalues(theta, complement), columns=list(STATISTICS))
+
+
+# -- the F table, p-values and effect sizes ----------------------------------------------------
+
+def manova_table(theta: np.ndarray, n_features: int, n_groups: int, df_resid: int
+                 ) -> pd.DataFrame:
+    """statsmodels' table of the group term (its ``multivariate_stats``, which ``mv_test``
+    calls) from the observed eigenvalues: rank ``p = n_features`` of ``E + H``, ``q = g - 1``.
+
+    When every eigenvalue is below ``EIGENVALUE_TOL`` (equal group means), statsmodels'
+    reduction fails; the table is then Wilks 1, the others 0, F = 0 and p = 1.
+    """
+    theta = np.sort(np.asarray(theta, dtype=np.float64).ravel())
+    if np.all(theta <= EIGENVALUE_TOL):
+        table = multivariate_stats(np.zeros(1), n_features, n_groups - 1, df_resid,
+                                   tolerance=-1.0)
+    else:
+        table = multivariate_stats(theta, n_features, n_groups - 1, df_resid)
+    table = table.astype(np.float64)
+    table["Pr > F"] = table["Pr > F"].clip(lower=PVALUE_FLOOR)
+    return table
+
+
+def log10_f_sf(F: float, df1: float, df2: float) -> float:
+    """``log10 P(F(df1, df2) > F)``, finite for any finite F.
+
+    scipy's ``f.logsf`` underflows to -inf for very large F; then the leading term of the
+    regularized incomplete beta ``I_z(a, b) ~ z^a (1 - z)^b / (a B(a, b))``, ``z = df2 /
+    (df2 + df1 F)``, ``a = df2/2``, ``b = df1/2`` (relative error O(z)) takes over.
+    """
+    if not F > 0:
+        return 0.0
+    log_sf = float(sps.f.logsf(F, df1, df2))
+    if not math.isfinite(log_sf):
+        a, b = df2 / 2.0, df1 / 2.0
+        log_z = math.log(df2) - math.log(df2 + df1 * F) if math.isfinite(F) else -math.inf
+        if not math.isfinite(log_z):
+            return -math.inf
+        log_sf = (a * log_z + b * math.log1p(-math.exp(log_z)) - math.log(a)
+                  - float(special.betaln(a, b)))
+    return min(0.0, log_sf / math.log(10.0))
+
+
+def log10_manova_pvalue(table: pd.DataFrame, statistic: str) -> float:
+    """log10 of the F-approximation p of ``statistic``, from the log survival function."""
+    row = table.loc[MANOVA_ROWS[statistic]]
+    return log10_f_sf(row["F Value"], row["Num DF"], row["Den DF"])
+
+
+def partial_eta_squared(table: pd.DataFrame, statistic: str) -> float:
+    """SPSS' multivariate partial eta squared, ``df1 F / (df1 F + df2)``."""
+    row = table.loc[MANOVA_ROWS[statistic]]
+    num = row["Num DF"] * row["F Value"]
+    return float(num / (num + row["Den DF"]))
+
+
+def mahalanobis_d2(theta: float, complement: float, codes: np.ndarray, design: Design
+                   ) -> float:
+    """Two groups: ``D^2 = b^T S^-1 b`` of the (covariate-adjusted) group difference.
+
+    ``b`` is the coefficient of the group dummy in the full model and ``S = E / df_resid``.
+    In the whitened residual basis this is ``df_resid theta / (1 - theta) / |(I - H_0) d|^2``
+    (d the 0/1 dummy of the second group); without covariates ``|(I - H_0) d|^2 =
+    n_0 n_1 / n`` and ``S`` is the pooled within-group covariance ``E / (n - 2)``.
+    """
+    dummy = (codes == 1).astype(np.float64)
+    Q0 = design.reduced
+    residual = dummy - Q0 @ (Q0.T @ dummy)
+    return float(design.df_resid * theta / complement / (residual @ residual))
+
+
+def fit_manova(Y: np.ndarray, codes, counts, covariates: Covariates, design: Design):
+    """Observed eigenvalues and whitened residuals: ``(U, theta, complement)``."""
+    U = whiten_residuals(Y, design)
+    theta, complement = between_eigenvalues(
+        U, codes, counts, design, np.arange(len(codes))[None],
+        covariates=covariates.n_columns > 0)
+    if complement.min() <= 1e-12:
+        raise ValueError(
+            "the within-group SSCP matrix E is singular relative to the total: in some "
+            "direction the within-group variation is below 1e-12 of the total (no variation "
+            "within the groups, or groups separated beyond what double precision can test); "
+            "reduce the features, e.g. with PCA")
+    return U, theta, complement
+
