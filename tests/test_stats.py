@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import pickle
 from fractions import Fraction
+from itertools import combinations, permutations
 
 import numpy as np
 import pandas as pd
@@ -15,7 +16,7 @@ import pytest
 from scipy.stats import f_oneway
 from sklearn.base import clone
 from sklearn.decomposition import PCA
-from sklearn.model_selection import GridSearchCV
+from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
 from sklearn.pipeline import Pipeline
 from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
@@ -23,6 +24,7 @@ from statsmodels.multivariate.manova import MANOVA
 from statsmodels.stats.multitest import multipletests
 
 from sklearn_gsgw import stats as gstats
+from sklearn_gsgw.stats import permutation as permutation_module
 from sklearn_gsgw.stats import (
     GroupShapeTest,
     WholeDataSplit,
@@ -138,31 +140,74 @@ def test_fitted_attributes():
 @pytest.mark.parametrize("sizes, n_features, n_permutations", [
     ((9, 13), 5, 50),
     ((6, 7, 8), 3, 50),
-    ((3, 3), 2, 60),  # 10 distinct splits: many exact ties with the observed statistic
+    ((4, 4), 2, 60),  # 70 distinct labelings, 60 draws: repeated splits tie with each other
 ], ids=["2groups", "3groups", "ties"])
 def test_permutation_pvalue_equals_slow_statsmodels_loop(sizes, n_features, n_permutations):
     X, y = grouped_data(sizes, n_features, shift=0.6, seed=3)
     permutations = draw_permutations(len(y), n_permutations, random_state=42)
     slow = slow_permutation_pvalues(X, y, permutations)
     for statistic in STATS:
-        test = GroupShapeTest(statistic, n_permutations=n_permutations, random_state=42)
+        test = GroupShapeTest(statistic=statistic, n_permutations=n_permutations,
+                              random_state=42)
         test.fit(X, y)
+        assert not test.exact_
         assert test.permutation_pvalue_ == slow[statistic]
 
 
-def test_ties_are_counted():
-    # with two groups of 3 every split recurs, so the observed split shows up among the draws
+def all_two_group_labelings(y):
+    """Every relabeling of a two-group y as a permutation (y[perm] = the labeling)."""
+    y = np.asarray(y)
+    first = np.flatnonzero(y == np.unique(y)[0])
+    second = np.flatnonzero(y != np.unique(y)[0])
+    perms = []
+    for chosen in combinations(range(len(y)), len(first)):
+        rest = [i for i in range(len(y)) if i not in chosen]
+        perm = np.empty(len(y), dtype=int)
+        perm[list(chosen)] = first
+        perm[rest] = second
+        perms.append(perm)
+    return np.array(perms)
+
+
+def test_exact_enumeration_when_labelings_are_few():
+    # two groups of 3: C(6, 3) = 20 labelings <= 60 permutations -> all are enumerated
     X, y = grouped_data((3, 3), 2, shift=3.0, seed=5)
-    permutations = draw_permutations(6, 200, random_state=0)
-    observed_split = {frozenset(np.flatnonzero(y == y[0]))}
-    same_split = sum(
-        frozenset(np.flatnonzero(y[perm] == y[0])) in observed_split
-        or frozenset(np.flatnonzero(y[perm] != y[0])) in observed_split
-        for perm in permutations
-    )
-    assert same_split > 5
-    test = GroupShapeTest("pillai", n_permutations=200, random_state=0).fit(X, y)
-    assert test.permutation_pvalue_ >= (1 + same_split) / 201
+    labelings = all_two_group_labelings(y)
+    assert len(labelings) == 20
+    observed = statsmodels_table(X, y)["Value"]
+    null = pd.DataFrame([statsmodels_table(X, y[perm])["Value"] for perm in labelings])
+    for statistic, row in zip(STATS, ROWS, strict=True):
+        test = GroupShapeTest(statistic=statistic, n_permutations=60, random_state=0).fit(X, y)
+        assert test.exact_ and test.n_permutations_ == 20
+        slack = gstats.TIE_RTOL * abs(observed[row])
+        extreme = (null[row] <= observed[row] + slack if statistic == "wilks"
+                   else null[row] >= observed[row] - slack)
+        assert test.permutation_pvalue_ == extreme.sum() / 20
+        # the observed split and its swap tie: p >= 2 / 20 (no + 1 over a full enumeration)
+        assert test.permutation_pvalue_ >= 2 / 20
+        np.testing.assert_allclose(np.sort(test.null_distribution_), np.sort(null[row]),
+                                   rtol=1e-9)
+    # as many permutations as labelings, or one fewer: enumeration vs Monte Carlo
+    assert GroupShapeTest(n_permutations=20).fit(X, y).exact_
+    assert not GroupShapeTest(n_permutations=19).fit(X, y).exact_
+
+
+def test_exact_enumeration_of_three_groups_and_with_covariates():
+    X, y = grouped_data((2, 2, 3), 1, seed=1)
+    test = GroupShapeTest(n_permutations=500, random_state=0).fit(X, y)
+    assert test.exact_ and test.n_permutations_ == 210  # 7! / (2! 2! 3!)
+    # over all 7! permutations each labeling appears 2! 2! 3! = 24 times
+    every = permuted_statistics(X, y, np.array(list(permutations(range(7)))))["wilks"]
+    np.testing.assert_allclose(np.sort(np.repeat(test.null_distribution_, 24)),
+                               np.sort(every), rtol=1e-9)
+    X, y = grouped_data((3, 3), 1, seed=2)
+    covariate = np.random.default_rng(0).standard_normal(6)
+    fl = GroupShapeTest(n_permutations=720, random_state=0).fit(X, y, covariates=covariate)
+    assert fl.exact_ and fl.n_permutations_ == 720  # 6!: the design rows all differ
+    every = permuted_statistics(X, y, np.array(list(permutations(range(6)))),
+                                covariates=covariate)["wilks"]
+    assert fl.permutation_pvalue_ == np.count_nonzero(
+        every <= fl.statistic_ * (1 + 1e-9)) / 720
 
 
 def exact_wilks(X, labels):
@@ -210,14 +255,14 @@ def test_chunked_engine_equals_single_chunk(monkeypatch, sizes):
     permutations = draw_permutations(len(y), 40, random_state=7)
     whole = permuted_statistics(X, y, permutations)
     # chunks of 7 permutations
-    monkeypatch.setattr(gstats, "_CHUNK_ENTRIES", len(sizes) * len(y) * 7)
+    monkeypatch.setattr(permutation_module, "_CHUNK_ENTRIES", len(sizes) * len(y) * 7)
     chunked = permuted_statistics(X, y, permutations)
     pd.testing.assert_frame_equal(whole, chunked, rtol=1e-13)
 
 
 def test_null_distribution_invariant_under_relabeling_and_affine_maps():
     X, y = grouped_data((8, 11, 6), 4, seed=4, labels=["p", "q", "r"])
-    reference = GroupShapeTest("roy", n_permutations=100, random_state=3).fit(X, y)
+    reference = GroupShapeTest(statistic="roy", n_permutations=100, random_state=3).fit(X, y)
     renamed = np.array([{"p": 2, "q": 0, "r": 1}[label] for label in y])
     relabeled = clone(reference).fit(X, renamed)
     np.testing.assert_allclose(relabeled.null_distribution_, reference.null_distribution_,
@@ -246,14 +291,14 @@ def test_effect_sizes_follow_their_formulas():
     X, y = grouped_data((9, 12), 3, shift=1.0, seed=8)
     n1, n2 = 9, 12
     n = n1 + n2
-    test = GroupShapeTest("hotelling-lawley", n_permutations=10).fit(X, y)
+    test = GroupShapeTest(statistic="hotelling-lawley", n_permutations=10).fit(X, y)
     # two groups: Hotelling-Lawley U = T^2 / (n - 2) and T^2 = n1 n2 / n * D^2
     assert test.mahalanobis_d2_ == pytest.approx(test.statistic_ * (n - 2) * n / (n1 * n2),
                                                  rel=1e-10)
     wilks = clone(test).set_params(statistic="wilks").fit(X, y)
     assert wilks.partial_eta_squared_ == pytest.approx(1 - wilks.statistic_, rel=1e-10)  # s = 1
     X3, y3 = grouped_data((6, 7, 8), 3, shift=1.0, seed=9)
-    pillai = GroupShapeTest("pillai", n_permutations=10).fit(X3, y3)
+    pillai = GroupShapeTest(statistic="pillai", n_permutations=10).fit(X3, y3)
     assert pillai.partial_eta_squared_ == pytest.approx(pillai.statistic_ / 2, rel=1e-10)
     assert pillai.mahalanobis_d2_ is None
 
@@ -297,7 +342,7 @@ def test_sklearn_estimator_checks(estimator, check):
 
 def test_estimator_conventions():
     X, y = grouped_data((6, 8), 3)
-    test = GroupShapeTest("pillai", n_permutations=20, random_state=0)
+    test = GroupShapeTest(statistic="pillai", n_permutations=20, random_state=0)
     assert clone(test).get_params() == test.get_params()
     fitted = pickle.loads(pickle.dumps(test.fit(X, y)))
     assert fitted.score(X, y) == test.score(X, y)
@@ -310,12 +355,30 @@ def test_estimator_conventions():
 
 # -- scoring and whole-cohort model selection ---------------------------------------------------
 
-def test_score_on_other_data_runs_the_test_on_that_data():
+def test_score_on_other_data_raises_and_names_whole_data_split():
     X, y = grouped_data((8, 8), 3, shift=1.5, seed=1)
     X_null, y_null = grouped_data((8, 8), 3, shift=0.0, seed=2)
     test = GroupShapeTest(n_permutations=50, random_state=0).fit(X, y)
-    fresh = GroupShapeTest(n_permutations=50, random_state=0).fit(X_null, y_null)
-    assert test.score(X_null, y_null) == pytest.approx(-np.log10(fresh.pvalue_))
+    with pytest.raises(ValueError, match="WholeDataSplit"):
+        test.score(X_null, y_null)
+    with pytest.raises(ValueError, match=r"single group.*WholeDataSplit"):
+        test.score(X[:8], y[:8])
+    # the fitted data up to rounding (a pipeline re-transforming them) reuse the fit
+    assert test.score(X * (1 + 1e-12), y) == test.score(X, y)
+
+
+def test_cross_val_score_with_kfold_raises_the_whole_data_split_message():
+    X, y = grouped_data((10, 10), 3, shift=1.0, seed=1)
+    pipe = Pipeline([("pca", PCA(2)), ("test", GroupShapeTest(n_permutations=20))])
+    with pytest.raises(ValueError, match="WholeDataSplit"):
+        cross_val_score(pipe, X, y, cv=KFold(5, shuffle=True, random_state=0),
+                        error_score="raise")
+    # a training fold holding one group fails at fit, with the same hint
+    with pytest.raises(ValueError, match="WholeDataSplit"):
+        cross_val_score(pipe, X, y, cv=KFold(2), error_score="raise")
+    scores = cross_val_score(pipe, X, y, cv=WholeDataSplit(), error_score="raise")
+    direct = GroupShapeTest(n_permutations=20).fit(PCA(2).fit_transform(X), y)
+    assert scores[0] == pytest.approx(-np.log10(direct.pvalue_), rel=1e-9)
 
 
 def test_permutation_score_breaks_ties_at_the_floor_by_the_manova_p():

@@ -201,11 +201,14 @@ def manova_table(theta: np.ndarray, n_features: int, n_groups: int, df_resid: in
     reduction fails; the table is then Wilks 1, the others 0, F = 0 and p = 1.
     """
     theta = np.sort(np.asarray(theta, dtype=np.float64).ravel())
+    tolerance = EIGENVALUE_TOL
     if np.all(theta <= EIGENVALUE_TOL):
-        table = multivariate_stats(np.zeros(1), n_features, n_groups - 1, df_resid,
-                                   tolerance=-1.0)
-    else:
-        table = multivariate_stats(theta, n_features, n_groups - 1, df_resid)
+        theta, tolerance = np.zeros(1), -1.0
+    # numpy floats: at (df_resid - p - 1) / 2 = 1 McKeon's b is 1/0; as a numpy division it
+    # is +inf and the Hotelling-Lawley row takes its limit (df2 = 4, c = 1) instead of raising
+    with np.errstate(divide="ignore", invalid="ignore"):
+        table = multivariate_stats(theta, np.float64(n_features), np.float64(n_groups - 1),
+                                   np.float64(df_resid), tolerance=tolerance)
     table = table.astype(np.float64)
     table["Pr > F"] = table["Pr > F"].clip(lower=PVALUE_FLOOR)
     return table
