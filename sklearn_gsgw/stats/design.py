@@ -151,8 +151,8 @@ def group_dummies(codes: np.ndarray, n_groups: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Design:
-    """Orthonormal bases of the reduced model (``reduced``, (n, k_0), intercept first) and of
-    the group term after it (``group``, (n, g - 1)); ``df_resid = n - k_0 - (g - 1)``."""
+    """Orthonormal bases of the reduced model (``reduced``, (n, k_0): the constant
+    ``1/sqrt(n)`` first, then the centred covariates' basis) and of the group term after it (``group``, (n, g - 1)); ``df_resid = n - k_0 - (g - 1)``."""
 
     reduced: np.ndarray
     group: np.ndarray
@@ -173,13 +173,14 @@ def build_design(codes: np.ndarray, n_groups: int, covariates: Covariates, *,
     """
     n = len(codes)
     intercept = np.full((n, 1), 1.0 / np.sqrt(n))
-    reduced_columns = np.column_stack([intercept, _unit_columns(covariates.matrix)])
-    Q0, s0 = _orthonormal_basis(reduced_columns)
-    if strict and Q0.shape[1] < reduced_columns.shape[1]:
+    centered = covariates.matrix - covariates.matrix.mean(axis=0)
+    Qc, _ = _orthonormal_basis(_unit_columns(centered)) if centered.shape[1] else (centered, 0)
+    if strict and Qc.shape[1] < centered.shape[1]:
         raise ValueError(f"the covariates {covariates.columns} are linearly dependent (with "
-                         f"each other or the intercept: rank {Q0.shape[1]} of "
-                         f"{reduced_columns.shape[1]} columns with the intercept); drop the "
+                         f"each other or the intercept: rank {Qc.shape[1] + 1} of "
+                         f"{centered.shape[1] + 1} columns with the intercept); drop the "
                          f"redundant ones")
+    Q0 = np.column_stack([intercept, Qc])
     dummies = group_dummies(codes, n_groups)
     residual = dummies - Q0 @ (Q0.T @ dummies)
     scale = np.linalg.norm(dummies, axis=0)

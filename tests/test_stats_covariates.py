@@ -1,0 +1,255 @@
+"""GroupShapeTest with covariates: MANCOVA against statsmodels' formula MANOVA, the
+Freedman-Lane engine against a naive refit loop, covariate encoding and errors, effect sizes
+and pairwise comparisons."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from statsmodels.multivariate.manova import MANOVA
+from statsmodels.stats.multitest import multipletests
+
+from sklearn_gsgw.stats import GroupShapeTest, draw_permutations, permuted_statistics
+
+STATS = ["wilks", "pillai", "hotelling-lawley", "roy"]
+ROWS = ["Wilks' lambda", "Pillai's trace", "Hotelling-Lawley trace", "Roy's greatest root"]
+
+
+def cohort(sizes=(9, 10, 11), n_features=3, shift=0.5, seed=0):
+    """Shapes depending on age (correlated with the group) and a 3-level site factor."""
+    rng = np.random.default_rng(seed)
+    y = np.repeat(np.array(["ctrl", "inj", "op"])[: len(sizes)], sizes)
+    codes = np.unique(y, return_inverse=True)[1]
+    age = 40 + 8 * codes + 6 * rng.standard_normal(len(y))
+    site = rng.choice(["A", "B", "C"], len(y))
+    X = rng.standard_normal((len(y), n_features))
+    X[:, 0] += 0.08 * age + shift * codes
+    X[:, -1] += 0.5 * (site == "B")
+    covariates = pd.DataFrame({"age": age, "site": site})
+    return X, y, covariates
+
+
+def formula_table(X, y, covariates, term="C(group)"):
+    names = [f"x{i}" for i in range(X.shape[1])]
+    frame = pd.DataFrame(X, columns=names).assign(group=y, **covariates)
+    rhs = " + ".join([c if covariates[c].dtype.kind in "fi" else f"C({c})"
+                      for c in covariates] + ["C(group)"])
+    result = MANOVA.from_formula(" + ".join(names) + " ~ " + rhs, data=frame).mv_test()
+    return result.results[term]["stat"].astype(float)
+
+
+@pytest.mark.parametrize("sizes", [(9, 12), (9, 10, 11)], ids=["2groups", "3groups"])
+@pytest.mark.parametrize("columns", [["age"], ["age", "site"]], ids=["age", "age+site"])
+def test_mancova_equals_statsmodels_formula(sizes, columns):
+    X, y, covariates = cohort(sizes)
+    reference = formula_table(X, y, covariates[columns])
+    for statistic, row in zip(STATS, ROWS, strict=True):
+        test = GroupShapeTest(statistic=statistic, n_permutations=10, random_state=0)
+        test.fit(X, y, covariates=covariates[columns])
+        np.testing.assert_allclose(test.manova_.to_numpy(), reference.to_numpy(), rtol=1e-8,
+                                   atol=1e-12)
+        assert test.pvalue_ == pytest.approx(reference.loc[row, "Pr > F"], rel=1e-8)
+        assert test.statistic_ == pytest.approx(reference.loc[row, "Value"], rel=1e-8)
+    assert test.formula_ == "shape ~ " + " + ".join(columns) + " + group"
+    assert test.covariate_names_ == columns
+    assert test.covariate_columns_ == (["age"] if columns == ["age"]
+                                       else ["age", "site[T.B]", "site[T.C]"])
+
+
+def test_mancova_single_feature_is_the_ancova_f():
+    X, y, covariates = cohort((9, 12), n_features=1)
+    frame = pd.DataFrame({"x": X[:, 0], "group": y, "age": covariates["age"]})
+    import statsmodels.formula.api as smf
+    from statsmodels.stats.anova import anova_lm
+    anova = anova_lm(smf.ols("x ~ age + C(group)", data=frame).fit(), typ=2)
+    test = GroupShapeTest(n_permutations=10).fit(X, y, covariates=covariates[["age"]])
+    assert test.manova_.loc["Wilks' lambda", "F Value"] == pytest.approx(
+        anova.loc["C(group)", "F"], rel=1e-10)
+    assert test.pvalue_ == pytest.approx(anova.loc["C(group)", "PR(>F)"], rel=1e-9)
+
+
+def naive_freedman_lane(X, y, covariates, permutations):
+    """Refit statsmodels on Y* = fitted_0 + residuals_0[inverse perm] for every permutation.
+
+    The engine permutes the design rows by ``perm``, which is Freedman-Lane with the
+    residuals of the reduced model permuted by the inverse permutation.
+    """
+    n = len(y)
+    reduced = np.column_stack([np.ones(n), covariates])
+    fitted = reduced @ np.linalg.lstsq(reduced, X, rcond=None)[0]
+    residuals = X - fitted
+    groups = np.unique(y)
+    full = np.column_stack([reduced] + [(y == g).astype(float) for g in groups[1:]])
+    contrast = np.eye(full.shape[1])[reduced.shape[1]:]
+    values = []
+    for perm in permutations:
+        Y_star = fitted + residuals[np.argsort(perm)]
+        table = MANOVA(Y_star, full).mv_test([("group", contrast)]).results["group"]["stat"]
+        values.append(table["Value"].astype(float).to_numpy())
+    return pd.DataFrame(values, columns=STATS)
+
+
+@pytest.mark.parametrize("sizes", [(9, 12), (7, 8, 9)], ids=["2groups", "3groups"])
+def test_freedman_lane_engine_equals_naive_refit_loop(sizes):
+    X, y, covariates = cohort(sizes, seed=3)
+    C = covariates[["age"]].to_numpy()
+    permutations = draw_permutations(len(y), 40, random_state=5)
+    engine = permuted_statistics(X, y, permutations, covariates=C)
+    slow = naive_freedman_lane(X, y, C, permutations)
+    np.testing.assert_allclose(engine.to_numpy(), slow.to_numpy(), rtol=1e-9)
+    # and the p-values of the estimator are counted over exactly these permutations
+    for statistic in STATS:
+        test = GroupShapeTest(statistic=statistic, n_permutations=40, random_state=5)
+        test.fit(X, y, covariates=C)
+        observed = test.statistic_
+        slack = 1e-9 * abs(observed)
+        extreme = (slow[statistic] <= observed + slack if statistic == "wilks"
+                   else slow[statistic] >= observed - slack)
+        assert test.permutation_pvalue_ == (1 + extreme.sum()) / 41
+        np.testing.assert_allclose(test.null_distribution_, slow[statistic], rtol=1e-9)
+
+
+def test_freedman_lane_without_covariates_is_the_label_permutation():
+    X, y, _ = cohort((8, 9), seed=4)
+    permutations = draw_permutations(len(y), 30, random_state=1)
+    labels = permuted_statistics(X, y, permutations)
+    from sklearn_gsgw.stats import design, manova
+    _, codes, counts = design.check_groups(y)
+    base = design.build_design(codes, 2, design.encode_covariates(None, len(y)))
+    U = manova.whiten_residuals(X, base)
+    theta, complement = manova._freedman_lane_eigenvalues(U, base, permutations)
+    fl = pd.DataFrame(manova.statistics_from_eigenvalues(theta, complement))
+    np.testing.assert_allclose(fl[STATS].to_numpy(), labels[STATS].to_numpy(), rtol=1e-9)
+
+
+def test_categorical_covariate_is_one_hot_with_the_first_level_as_reference():
+    X, y, covariates = cohort((10, 11), seed=6)
+    as_category = covariates.assign(site=covariates["site"].astype("category"))
+    dummies = pd.get_dummies(covariates["site"], drop_first=True, dtype=float)
+    numeric = pd.concat([covariates[["age"]], dummies], axis=1)
+    reference = GroupShapeTest(n_permutations=30, random_state=0).fit(X, y, covariates=numeric)
+    for frame in (covariates, as_category):
+        test = GroupShapeTest(n_permutations=30, random_state=0).fit(X, y, covariates=frame)
+        assert test.covariate_columns_ == ["age", "site[T.B]", "site[T.C]"]
+        np.testing.assert_allclose(test.manova_.to_numpy(), reference.manova_.to_numpy(),
+                                   rtol=1e-10)
+        np.testing.assert_allclose(test.null_distribution_, reference.null_distribution_,
+                                   rtol=1e-9)
+    # an array works too, with generated names; a Series as one column
+    array = GroupShapeTest(n_permutations=30, random_state=0).fit(
+        X, y, covariates=numeric.to_numpy())
+    assert array.covariate_names_ == ["covariate0", "covariate1", "covariate2"]
+    assert array.formula_ == "shape ~ covariate0 + covariate1 + covariate2 + group"
+    series = GroupShapeTest(n_permutations=30).fit(X, y, covariates=covariates["age"])
+    assert series.covariate_names_ == ["age"]
+
+
+def test_mancova_is_invariant_to_covariate_scale_and_feature_affine_maps():
+    X, y, covariates = cohort((9, 12), seed=7)
+    age = covariates[["age"]].to_numpy()
+    reference = GroupShapeTest(n_permutations=50, random_state=2).fit(X, y, covariates=age)
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((3, 3))
+    for Xt, ct in [(X, age * 1e6 + 3e7), (X @ A * 1e-8 + 3e-8, age), (X @ A, age * 1e-9)]:
+        test = GroupShapeTest(n_permutations=50, random_state=2).fit(Xt, y, covariates=ct)
+        np.testing.assert_allclose(test.manova_.to_numpy(), reference.manova_.to_numpy(),
+                                   rtol=1e-7)
+        np.testing.assert_allclose(test.null_distribution_, reference.null_distribution_,
+                                   rtol=1e-7)
+
+
+def test_mahalanobis_with_covariates_follows_its_formula():
+    X, y, covariates = cohort((9, 12), seed=8)
+    age = covariates[["age"]].to_numpy()
+    test = GroupShapeTest(statistic="hotelling-lawley", n_permutations=10).fit(
+        X, y, covariates=age)
+    # D^2 = b^T S^-1 b, b = dummy coefficient of the full model, S = E / (n - 3)
+    n = len(y)
+    full = np.column_stack([np.ones(n), age, (y == "inj").astype(float)])
+    coef, *_ = np.linalg.lstsq(full, X, rcond=None)
+    residuals = X - full @ coef
+    S = residuals.T @ residuals / (n - 3)
+    b = coef[-1]
+    assert test.mahalanobis_d2_ == pytest.approx(b @ np.linalg.solve(S, b), rel=1e-9)
+    # no covariates: the pooled-covariance D^2 of the two group means
+    plain = GroupShapeTest(n_permutations=10).fit(X, y)
+    diff = X[y == "ctrl"].mean(0) - X[y == "inj"].mean(0)
+    within = X - np.where((y == "ctrl")[:, None], X[y == "ctrl"].mean(0), X[y == "inj"].mean(0))
+    pooled = within.T @ within / (n - 2)
+    assert plain.mahalanobis_d2_ == pytest.approx(diff @ np.linalg.solve(pooled, diff),
+                                                  rel=1e-9)
+
+
+def test_z_is_the_standardized_statistic_against_the_null():
+    X, y, covariates = cohort((10, 11), shift=1.0, seed=9)
+    for statistic in STATS:
+        test = GroupShapeTest(statistic=statistic, n_permutations=300, random_state=0).fit(
+            X, y, covariates=covariates[["age"]])
+        null = test.null_distribution_
+        sign = -1 if statistic == "wilks" else 1
+        expected = sign * (test.statistic_ - null.mean()) / null.std(ddof=1)
+        assert test.z_ == pytest.approx(expected, rel=1e-12)
+        assert test.z_ > 2  # a real effect sits beyond its null
+        assert test.r2_ is None
+
+
+# -- pairwise comparisons -----------------------------------------------------------------------
+
+def test_pairwise_table_repeats_the_test_on_each_pair_and_applies_holm():
+    X, y, covariates = cohort((9, 10, 11), shift=0.8, seed=10)
+    test = GroupShapeTest(n_permutations=99, random_state=0).fit(
+        X, y, covariates=covariates[["age"]])
+    table = test.pairwise_
+    assert list(table.columns) == ["group_1", "group_2", "n_1", "n_2", "statistic",
+                                   "permutation_pvalue", "holm_pvalue"]
+    assert [tuple(r) for r in table[["group_1", "group_2", "n_1", "n_2"]].to_numpy()] == [
+        ("ctrl", "inj", 9, 10), ("ctrl", "op", 9, 11), ("inj", "op", 10, 11)]
+    for row in table.itertuples():
+        keep = np.isin(y, [row.group_1, row.group_2])
+        pair = GroupShapeTest(n_permutations=99).fit(X[keep], y[keep],
+                                                     covariates=covariates[["age"]][keep])
+        assert row.statistic == pytest.approx(pair.statistic_, rel=1e-10)
+        assert 1 / 100 <= row.permutation_pvalue <= 1
+    np.testing.assert_allclose(table["holm_pvalue"],
+                               multipletests(table["permutation_pvalue"], method="holm")[1])
+    assert GroupShapeTest(n_permutations=9).fit(X[y != "op"], y[y != "op"]).pairwise_ is None
+
+
+def test_pairwise_is_deterministic_given_random_state():
+    X, y, _ = cohort((6, 7, 8), seed=11)
+    first = GroupShapeTest(test="permanova", n_permutations=50, random_state=3).fit(X, y)
+    again = GroupShapeTest(test="permanova", n_permutations=50, random_state=3).fit(X, y)
+    pd.testing.assert_frame_equal(first.pairwise_, again.pairwise_)
+    assert first.pairwise_["statistic"].gt(0).all()
+
+
+# -- errors ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("make_covariates, message", [
+    (lambda c, y: c.assign(age=c["age"].where(np.arange(len(c)) != 3)),
+     r"covariate 'age' has missing values .* rows \[3\]"),
+    (lambda c, y: c.assign(age=7.5), r"covariate 'age' is constant"),
+    (lambda c, y: c.assign(site="A"), r"covariate 'site' is constant"),
+    (lambda c, y: c.assign(age=np.where(y == "ctrl", 1.0, 2.0)), "collinear with the group"),
+    (lambda c, y: c.assign(dup=2 * c["age"] + 1), "linearly dependent"),
+    (lambda c, y: c.iloc[:-1], "covariates have 20 rows but X has 21 samples"),
+    (lambda c, y: c.assign(age=np.where(np.arange(len(c)) == 0, np.inf, c["age"])),
+     "infinite"),
+    (lambda c, y: pd.DataFrame(np.random.default_rng(0).standard_normal((21, 17))),
+     r"n - \(covariates \+ groups\) = 21 - \(17 \+ 2\) = 2|too many features"),
+    (lambda c, y: pd.DataFrame(np.random.default_rng(0).standard_normal((21, 19))),
+     r"n - \(covariates \+ groups\) = 21 - \(19 \+ 2\) = 0 < 1"),
+])
+def test_bad_covariates_raise_clear_errors(make_covariates, message):
+    X, y, covariates = cohort((10, 11), seed=12)
+    with pytest.raises(ValueError, match=message):
+        GroupShapeTest(n_permutations=5).fit(X, y, covariates=make_covariates(covariates, y))
+
+
+def test_too_many_features_for_the_covariates_suggests_pca_or_permanova():
+    X, y, covariates = cohort((6, 7), n_features=11, seed=13)
+    with pytest.raises(ValueError, match=r"13 - 1 covariates - 2 = 10 .*PCA.*permanova"):
+        GroupShapeTest(n_permutations=5).fit(X, y, covariates=covariates[["age"]])
+    assert GroupShapeTest(n_permutations=5).fit(X[:, :10], y, covariates=covariates[["age"]])
+    GroupShapeTest(test="permanova", n_permutations=5).fit(X, y, covariates=covariates)
