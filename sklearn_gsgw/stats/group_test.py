@@ -456,7 +456,7 @@ class GroupShapeTest(BaseEstimator):
             return float(-math.log10(self.permutation_pvalue_))
         manova_score = -_manova.log10_manova_pvalue(self.manova_, statistic)
         if pvalue == "manova":
-            return float(manova_score)
+            return float(manova_score) + 0.0  # no -0.0 for p = 1
         score = -math.log10(self.permutation_pvalues_[statistic])
         if tie_break == "manova":
             weight = 0.1 * math.log10(1.0 + 1.0 / (self._pvalue_denominator - 1))

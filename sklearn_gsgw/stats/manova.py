@@ -214,23 +214,30 @@ def manova_table(theta: np.ndarray, n_features: int, n_groups: int, df_resid: in
     return table
 
 
+def log_f_sf_tail(F: float, df1: float, df2: float) -> float:
+    """Natural log of the F survival function from the leading term of its beta series.
+
+    ``P(F(df1, df2) > F) = I_z(a, b)``, ``z = df2 / (df2 + df1 F)``, ``a = df2/2``,
+    ``b = df1/2``, and ``I_z(a, b) = z^a (1 - z)^b / (a B(a, b)) (1 + O(z))``.
+    """
+    a, b = df2 / 2.0, df1 / 2.0
+    log_z = math.log(df2) - math.log(df2 + df1 * F)
+    return (a * log_z + b * math.log1p(-math.exp(log_z)) - math.log(a)
+            - float(special.betaln(a, b)))
+
+
 def log10_f_sf(F: float, df1: float, df2: float) -> float:
     """``log10 P(F(df1, df2) > F)``, finite for any finite F.
 
-    scipy's ``f.logsf`` underflows to -inf for very large F; then the leading term of the
-    regularized incomplete beta ``I_z(a, b) ~ z^a (1 - z)^b / (a B(a, b))``, ``z = df2 /
-    (df2 + df1 F)``, ``a = df2/2``, ``b = df1/2`` (relative error O(z)) takes over.
+    scipy's ``f.logsf`` underflows to -inf for very large F (p below about 1e-308); then
+    :func:`log_f_sf_tail` takes over, whose error in log p is O(z) with z below
+    ``1e-308 ** (2 / df2)`` there.
     """
     if not F > 0:
         return 0.0
     log_sf = float(sps.f.logsf(F, df1, df2))
     if not math.isfinite(log_sf):
-        a, b = df2 / 2.0, df1 / 2.0
-        log_z = math.log(df2) - math.log(df2 + df1 * F) if math.isfinite(F) else -math.inf
-        if not math.isfinite(log_z):
-            return -math.inf
-        log_sf = (a * log_z + b * math.log1p(-math.exp(log_z)) - math.log(a)
-                  - float(special.betaln(a, b)))
+        log_sf = log_f_sf_tail(F, df1, df2) if math.isfinite(F) else -math.inf
     return min(0.0, log_sf / math.log(10.0))
 
 
