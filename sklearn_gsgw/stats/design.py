@@ -106,13 +106,21 @@ def _encode_column(name: str, column: pd.Series) -> tuple[np.ndarray, list]:
         values = column.to_numpy(dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"covariate {name!r} is neither numeric nor categorical: {exc}") from exc
+    _check_numeric(name, values)
+    return values[:, None], [name]
+
+
+def _check_numeric(name: str, values: np.ndarray) -> None:
+    missing = np.flatnonzero(np.isnan(values))
+    if len(missing):
+        raise ValueError(f"covariate {name!r} has missing values (NaN/None) at rows "
+                         f"{missing[:10].tolist()}; drop or impute those samples first")
     if not np.all(np.isfinite(values)):
         raise ValueError(f"covariate {name!r} has infinite values at rows "
                          f"{np.flatnonzero(~np.isfinite(values))[:10].tolist()}")
     if np.ptp(values) <= 1e-12 * np.abs(values).max():
         raise ValueError(f"covariate {name!r} is constant ({values[0]:g}): it is collinear "
                          f"with the intercept; drop it")
-    return values[:, None], [name]
 
 
 def encode_covariates(covariates, n_samples: int) -> Covariates:
@@ -123,6 +131,19 @@ def encode_covariates(covariates, n_samples: int) -> Covariates:
     """
     if covariates is None:
         return Covariates(np.empty((n_samples, 0)), [], [])
+    if not isinstance(covariates, (pd.DataFrame, pd.Series)):
+        values = np.asarray(covariates)
+        if values.dtype.kind in "fiu" and values.ndim in (1, 2):  # numeric: no pandas needed
+            values = values.reshape(len(values), -1).astype(np.float64)
+            names = [f"covariate{j}" for j in range(values.shape[1])]
+            if len(values) != n_samples:
+                raise ValueError(f"covariates have {len(values)} rows but X has {n_samples} "
+                                 f"samples")
+            if values.shape[1] == 0:
+                raise ValueError("covariates have no columns; pass covariates=None for none")
+            for j, name in enumerate(names):
+                _check_numeric(name, values[:, j])
+            return Covariates(values, names, names)
     frame = _as_frame(covariates, n_samples)
     blocks, columns = [], []
     for name in frame.columns:

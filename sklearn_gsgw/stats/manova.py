@@ -18,7 +18,6 @@ import numpy as np
 import pandas as pd
 from scipy import special
 from scipy import stats as sps
-from statsmodels.multivariate.multivariate_ols import multivariate_stats
 
 from .design import Covariates, Design, build_design, check_groups, encode_covariates
 from .permutation import chunk_size
@@ -192,25 +191,50 @@ def permuted_statistics(X, y, permutations, covariates=None) -> pd.DataFrame:
 
 # -- the F table, p-values and effect sizes ----------------------------------------------------
 
+def _f_approximations(theta: np.ndarray, p: int, q: int, v: int) -> np.ndarray:
+    """Rows (Value, Num DF, Den DF, F Value) of the four statistics, as statsmodels'
+    ``multivariate_stats`` (after SAS) computes them from the kept eigenvalues ``theta``."""
+    ratio = theta / (1.0 - theta)
+    s, m, n = min(p, q), (abs(p - q) - 1) / 2, (v - p - 1) / 2
+    wilks, pillai, hotelling, roy = (np.prod(1.0 - theta), theta.sum(), ratio.sum(),
+                                     ratio.max(initial=0.0))
+    t = math.sqrt((p * p * q * q - 4) / (p * p + q * q - 5)) if p * p + q * q - 5 > 0 else 1.0
+    wilks_df2 = (v - (p - q + 1) / 2) * t - (p * q - 2) / 2
+    root = wilks ** (1 / t)
+    rows = [[wilks, p * q, wilks_df2, (1 - root) / root * wilks_df2 / (p * q)]]
+    df1, df2 = s * (2 * m + s + 1), s * (2 * n + s + 1)
+    rows.append([pillai, df1, df2, df2 / df1 * pillai / (s - pillai)])
+    if n > 0:  # McKeon; at n = 1 its b is infinite and df2 = 4, c = 1 are its limits
+        df2 = 4.0 if n == 1 else 4 + (p * q + 2) / ((p + 2 * n) * (q + 2 * n)
+                                                  / (2 * (2 * n + 1) * (n - 1)) - 1)
+        c = (df2 - 2) / (2 * n)
+        rows.append([hotelling, p * q, df2, df2 / (p * q) * hotelling / c])
+    else:  # Pillai-Samson
+        df1, df2 = s * (2 * m + s + 1), s * (s * n + 1)
+        rows.append([hotelling, df1, df2, df2 / df1 / s * hotelling])
+    r = max(p, q)
+    rows.append([roy, r, v - r + q, (v - r + q) / r * roy])
+    return np.array(rows, dtype=np.float64)
+
+
 def manova_table(theta: np.ndarray, n_features: int, n_groups: int, df_resid: int
                  ) -> pd.DataFrame:
-    """statsmodels' table of the group term (its ``multivariate_stats``, which ``mv_test``
-    calls) from the observed eigenvalues: rank ``p = n_features`` of ``E + H``, ``q = g - 1``.
+    """The table of the group term, as statsmodels' ``mv_test()`` reports it.
 
-    When every eigenvalue is below ``EIGENVALUE_TOL`` (equal group means), statsmodels'
-    reduction fails; the table is then Wilks 1, the others 0, F = 0 and p = 1.
+    The formulas of statsmodels' ``multivariate_stats`` (which ``mv_test`` calls) applied to
+    the observed eigenvalues with ``p = n_features`` (the rank of ``E + H``), ``q = g - 1``
+    and ``v = df_resid``; eigenvalues <= ``EIGENVALUE_TOL`` are dropped. With none left
+    (equal group means) Wilks is 1, the others 0, F = 0 and p = 1, where statsmodels'
+    reduction fails. p-values are floored at ``PVALUE_FLOOR``.
     """
     theta = np.sort(np.asarray(theta, dtype=np.float64).ravel())
-    tolerance = EIGENVALUE_TOL
-    if np.all(theta <= EIGENVALUE_TOL):
-        theta, tolerance = np.zeros(1), -1.0
-    # numpy floats: at (df_resid - p - 1) / 2 = 1 McKeon's b is 1/0; as a numpy division it
-    # is +inf and the Hotelling-Lawley row takes its limit (df2 = 4, c = 1) instead of raising
+    kept = theta[theta > EIGENVALUE_TOL]
     with np.errstate(divide="ignore", invalid="ignore"):
-        table = multivariate_stats(theta, np.float64(n_features), np.float64(n_groups - 1),
-                                   np.float64(df_resid), tolerance=tolerance)
-    table = table.astype(np.float64)
-    table["Pr > F"] = table["Pr > F"].clip(lower=PVALUE_FLOOR)
+        rows = _f_approximations(kept, n_features, n_groups - 1, df_resid)
+        pvalues = np.where(rows[:, 3] > 0, sps.f.sf(rows[:, 3], rows[:, 1], rows[:, 2]), 1.0)
+    table = pd.DataFrame(np.column_stack([rows, np.maximum(pvalues, PVALUE_FLOOR)]),
+                         index=list(MANOVA_ROWS.values()),
+                         columns=["Value", "Num DF", "Den DF", "F Value", "Pr > F"])
     return table
 
 
