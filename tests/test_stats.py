@@ -335,7 +335,23 @@ def test_invalid_parameters_are_rejected():
         make_group_test_scorer("bootstrap")
 
 
-@parametrize_with_checks([GroupShapeTest(n_permutations=20, random_state=0)])
+def _expected_failed_checks(estimator):
+    """Common checks GroupShapeTest does not pass, and why (none at present).
+
+    Every check sklearn 1.9 generates for a supervised, non-predicting estimator runs on both
+    the MANOVA and the PERMANOVA test. ``check_array_api_input`` is skipped by scikit-learn
+    itself unless ``SCIPY_ARRAY_API=1`` (no array-API support is claimed). The
+    ``metric="precomputed"`` variant is left out: the common checks give pairwise estimators
+    kernel matrices, which are not distance matrices (their diagonal is not zero); it is
+    covered by ``test_stats_permanova.py``.
+    """
+    return {}
+
+
+@parametrize_with_checks([GroupShapeTest(n_permutations=20, random_state=0),
+                          GroupShapeTest(test="permanova", metric="cityblock",
+                                         n_permutations=20, random_state=0)],
+                         expected_failed_checks=_expected_failed_checks)
 def test_sklearn_estimator_checks(estimator, check):
     check(estimator)
 
