@@ -1,7 +1,7 @@
-"""Benchmark (c): the vectorized permutation engine against refitting statsmodels per permutation.
+"""Benchmark (c): the vectorized permutation tests against their reference implementations.
 
-Setting of the acceptance criterion: n = 20 shapes in two groups of 10, p = 18 PCA scores,
-10,000 label permutations (target: <= 0.1 s). Timed in the same process:
+(c1) MANOVA. Setting of the acceptance criterion: n = 20 shapes in two groups of 10, p = 18
+PCA scores, 10,000 label permutations (target: <= 0.1 s). Timed in the same process:
 
 - ``engine``: ``permuted_statistics`` (draw the permutations and all four statistics);
 - ``GroupShapeTest.fit``: the estimator (engine, statsmodels table, checks);
@@ -14,6 +14,16 @@ Setting of the acceptance criterion: n = 20 shapes in two groups of 10, p = 18 P
 Medians over ``--repeats`` calls (the baselines: over ``--repeats`` passes of their
 permutation batch); ratios = baseline / engine. The engine's Wilks lambdas are checked
 against statsmodels' on the baseline permutations.
+
+(c2) MANCOVA with one covariate (the first 17 PCA scores, so that p <= n - 1 - g):
+``GroupShapeTest.fit(X, y, covariates=age)`` with 10,000
+Freedman-Lane permutations against refitting statsmodels' ``MANOVA`` on ``Y* = fitted +
+permuted residuals`` per permutation (extrapolated from ``--baseline`` permutations).
+
+(c3) PERMANOVA: ``GroupShapeTest(test="permanova")`` with 10,000 permutations at n = 20 and
+n = 200 (two equal groups, 495 features, Euclidean distances) against scikit-bio's
+``permanova`` on the same distance matrix with 10,000 permutations (measured, not
+extrapolated); pseudo-F compared, p-values printed side by side.
 
 Usage::
 
@@ -46,6 +56,8 @@ from threadpoolctl import threadpool_limits
 
 from sklearn_gsgw.stats import GroupShapeTest, draw_permutations, permuted_statistics
 
+PERMANOVA_SIZES = (20, 200)
+
 
 def statsmodels_loop(X, y, permutations):
     exog_of = lambda labels: np.column_stack([np.ones(len(labels)), labels == 1]).astype(float)  # noqa: E731
@@ -63,6 +75,64 @@ def formula_loop(X, y, permutations):
     formula = " + ".join(names) + " ~ C(group)"
     for perm in permutations:
         MANOVA.from_formula(formula, data=frame.assign(group=y[perm])).mv_test()
+
+
+def freedman_lane_loop(X, y, age, permutations):
+    """statsmodels refit per Freedman-Lane permutation (design rows permuted by ``perm``)."""
+    reduced = np.column_stack([np.ones(len(y)), age])
+    fitted = reduced @ np.linalg.lstsq(reduced, X, rcond=None)[0]
+    residuals = X - fitted
+    full = np.column_stack([reduced, y == 1]).astype(float)
+    contrast = np.array([[0.0, 0.0, 1.0]])
+    return np.array([
+        MANOVA(fitted + residuals[np.argsort(perm)], full).mv_test([("group", contrast)])
+        .results["group"]["stat"].loc["Wilks' lambda", "Value"]
+        for perm in permutations
+    ], dtype=float)
+
+
+def mancova_rows(X, y, B, n_base, repeats):
+    age = X[:, 0] + np.random.default_rng(3).standard_normal(len(y))
+    fit = lambda: GroupShapeTest(n_permutations=B, random_state=0).fit(X, y, covariates=age)  # noqa: E731
+    ours, test = timed(fit, repeats)
+    perms = draw_permutations(len(y), n_base, 0)
+    loop, slow = timed(lambda: freedman_lane_loop(X, y, age, perms), repeats)
+    fast = permuted_statistics(X, y, perms, covariates=age)["wilks"].to_numpy()
+    per_permutation = median(loop) / n_base
+    return ours, loop, float(np.max(np.abs(fast / slow - 1))), per_permutation * B
+
+
+def permanova_rows(B, repeats):
+    from scipy.spatial.distance import pdist, squareform
+    try:
+        from skbio.stats.distance import DistanceMatrix, permanova
+    except ImportError:
+        print("scikit-bio is not installed: (c3) PERMANOVA skipped (pip install scikit-bio)")
+        return [], {}
+    rng = np.random.default_rng(1)
+    rows, payload = [], {}
+    for n in PERMANOVA_SIZES:
+        X = rng.standard_normal((n, 495))
+        y = np.repeat([0, 1], n // 2)
+        X[y == 1, :20] += 0.3
+        D = squareform(pdist(X))
+        matrix = DistanceMatrix(D)
+        ours, test = timed(lambda: GroupShapeTest(test="permanova", metric="precomputed",  # noqa: B023
+                                                  n_permutations=B, random_state=0).fit(D, y),
+                           repeats)
+        raw, _ = timed(lambda: GroupShapeTest(test="permanova", n_permutations=B,  # noqa: B023
+                                              random_state=0).fit(X, y), repeats)
+        theirs, reference = timed(lambda: permanova(matrix, y, permutations=B, seed=0),  # noqa: B023
+                                  max(1, repeats // 2))
+        rel = abs(test.statistic_ / reference["test statistic"] - 1)
+        rows.append([str(n), f"{median(ours):.3f}", f"{median(raw):.3f}", f"{median(theirs):.3f}",
+                     f"{median(theirs) / median(ours):,.1f}x", f"{rel:.1e}",
+                     f"{test.pvalue_:.4f} / {reference['p-value']:.4f}"])
+        payload[str(n)] = {"ours_precomputed": time_summary(ours), "ours_from_X": time_summary(raw),
+                           "skbio": time_summary(theirs), "ratio": median(theirs) / median(ours),
+                           "pseudo_f_rel_diff": rel, "p_ours": test.pvalue_,
+                           "p_skbio": float(reference["p-value"])}
+    return rows, payload
 
 
 def main(argv=None):
@@ -97,6 +167,9 @@ def main(argv=None):
         formula, _ = timed(lambda: formula_loop(X, y, perms[:n_formula]), repeats)
         fast = permuted_statistics(X, y, perms)["wilks"].to_numpy()
     max_rel_err = float(np.max(np.abs(fast / slow - 1)))
+    with threadpool_limits(args.threads):
+        fl, fl_loop, fl_err, fl_total = mancova_rows(X[:, :p - 1], y, B, n_base, repeats)
+        permanova_table, permanova_payload = permanova_rows(B, repeats)
 
     per_perm = {"statsmodels MANOVA(endog, exog) loop": [t / n_base for t in loop],
                 "statsmodels from_formula loop": [t / n_formula for t in formula]}
@@ -119,6 +192,19 @@ def main(argv=None):
             f"{max_rel_err:.1e}.\n\n"
             + markdown_table([f"method ({B:,} permutations)", "seconds", "ratio to engine",
                               "how"], rows))
+    text += (f"\n\n## (c2) MANCOVA, Freedman-Lane permutations\n\n"
+             f"One covariate, {B:,} permutations: GroupShapeTest.fit {median(fl):.3f} s; "
+             f"statsmodels refit on Y* {fl_total:.3f} s (extrapolated from {n_base}), ratio "
+             f"{fl_total / median(fl):,.0f}x. Wilks lambda vs statsmodels: max relative "
+             f"difference {fl_err:.1e}.\n")
+    if permanova_table:
+        text += (f"\n## (c3) PERMANOVA against scikit-bio's permanova\n\n"
+                 f"Two equal groups, 495 features, Euclidean distances, {B:,} permutations "
+                 f"each; median seconds; ratio = scikit-bio / ours (precomputed distances, "
+                 f"same run).\n\n"
+                 + markdown_table(["n", "ours (precomputed D)", "ours (from X)",
+                                   "scikit-bio permanova", "ratio", "pseudo-F rel. diff",
+                                   "p ours / scikit-bio"], permanova_table))
     print(text)
     write_results(args.out, "bench_permutation",
                   {"machine": info, "n": n, "p": p, "permutations": B, "baseline": n_base,
@@ -126,7 +212,10 @@ def main(argv=None):
                    "estimator": time_summary(estimator),
                    "baseline_per_permutation": {k: time_summary(v) for k, v in per_perm.items()},
                    "totals_s": totals, "ratios_to_engine": {k: v / base for k, v in totals.items()},
-                   "max_rel_diff_wilks": max_rel_err}, text)
+                   "max_rel_diff_wilks": max_rel_err,
+                   "mancova": {"fit": time_summary(fl), "loop": time_summary(fl_loop),
+                               "loop_extrapolated_s": fl_total, "max_rel_diff_wilks": fl_err},
+                   "permanova": permanova_payload}, text)
 
 
 if __name__ == "__main__":

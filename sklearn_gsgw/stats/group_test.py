@@ -395,7 +395,7 @@ class GroupShapeTest(BaseEstimator):
         n_covariates = design.reduced.shape[1] - 1
         df = design.df_resid
         if n_features > df:
-            covs = f" - {n_covariates} covariates" if n_covariates else ""
+            covs = f" - {n_covariates}" if n_covariates else ""
             raise ValueError(
                 f"too many features for the sample size: {n_features} features but only "
                 f"n_samples{' - n_covariates' if n_covariates else ''} - n_groups = "
