@@ -36,6 +36,7 @@ Results: ``benchmarks/results/bench_permutation.{json,md}``.
 from __future__ import annotations
 
 import argparse
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -102,6 +103,11 @@ def mancova_rows(X, y, B, n_base, repeats):
     return ours, loop, float(np.max(np.abs(fast / slow - 1))), per_permutation * B
 
 
+def _permanova_fit(X, y, B, metric):
+    return GroupShapeTest(test="permanova", metric=metric, n_permutations=B,
+                          random_state=0).fit(X, y)
+
+
 def permanova_rows(B, repeats):
     from scipy.spatial.distance import pdist, squareform
     try:
@@ -117,12 +123,9 @@ def permanova_rows(B, repeats):
         X[y == 1, :20] += 0.3
         D = squareform(pdist(X))
         matrix = DistanceMatrix(D)
-        ours, test = timed(lambda: GroupShapeTest(test="permanova", metric="precomputed",  # noqa: B023
-                                                  n_permutations=B, random_state=0).fit(D, y),
-                           repeats)
-        raw, _ = timed(lambda: GroupShapeTest(test="permanova", n_permutations=B,  # noqa: B023
-                                              random_state=0).fit(X, y), repeats)
-        theirs, reference = timed(lambda: permanova(matrix, y, permutations=B, seed=0),  # noqa: B023
+        ours, test = timed(partial(_permanova_fit, D, y, B, "precomputed"), repeats)
+        raw, _ = timed(partial(_permanova_fit, X, y, B, "euclidean"), repeats)
+        theirs, reference = timed(partial(permanova, matrix, y, permutations=B, seed=0),
                                   max(1, repeats // 2))
         rel = abs(test.statistic_ / reference["test statistic"] - 1)
         rows.append([str(n), f"{median(ours):.3f}", f"{median(raw):.3f}", f"{median(theirs):.3f}",

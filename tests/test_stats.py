@@ -24,7 +24,6 @@ from statsmodels.multivariate.manova import MANOVA
 from statsmodels.stats.multitest import multipletests
 
 from sklearn_gsgw import stats as gstats
-from sklearn_gsgw.stats import permutation as permutation_module
 from sklearn_gsgw.stats import (
     GroupShapeTest,
     WholeDataSplit,
@@ -34,6 +33,7 @@ from sklearn_gsgw.stats import (
     make_group_test_scorer,
     permuted_statistics,
 )
+from sklearn_gsgw.stats import permutation as permutation_module
 
 STATS = ["wilks", "pillai", "hotelling-lawley", "roy"]
 ROWS = ["Wilks' lambda", "Pillai's trace", "Hotelling-Lawley trace", "Roy's greatest root"]

@@ -249,7 +249,8 @@ def test_bad_covariates_raise_clear_errors(make_covariates, message):
 
 def test_too_many_features_for_the_covariates_suggests_pca_or_permanova():
     X, y, covariates = cohort((6, 7), n_features=11, seed=13)
-    with pytest.raises(ValueError, match=r"n_samples - n_covariates - n_groups = 13 - 1 - 2 = 10 .*PCA.*permanova"):
+    message = r"n_samples - n_covariates - n_groups = 13 - 1 - 2 = 10 .*PCA.*permanova"
+    with pytest.raises(ValueError, match=message):
         GroupShapeTest(n_permutations=5).fit(X, y, covariates=covariates[["age"]])
     assert GroupShapeTest(n_permutations=5).fit(X[:, :10], y, covariates=covariates[["age"]])
     GroupShapeTest(test="permanova", n_permutations=5).fit(X, y, covariates=covariates)

@@ -13,9 +13,13 @@ Modules: ``design`` (group codes, covariate encoding, model bases), ``manova``,
 """
 
 from .group_test import GroupShapeTest
-from .manova import EIGENVALUE_TOL, MANOVA_ROWS, STATISTICS, permuted_statistics
+from .manova import EIGENVALUE_TOL as EIGENVALUE_TOL
+from .manova import MANOVA_ROWS as MANOVA_ROWS
+from .manova import STATISTICS as STATISTICS
+from .manova import permuted_statistics
 from .multiple_testing import correct_pvalues
-from .permutation import TIE_RTOL, draw_permutations
+from .permutation import TIE_RTOL as TIE_RTOL
+from .permutation import draw_permutations
 from .scoring import WholeDataSplit, group_test_scoring, make_group_test_scorer
 
 __all__ = [

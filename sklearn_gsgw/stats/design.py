@@ -173,7 +173,8 @@ def group_dummies(codes: np.ndarray, n_groups: int) -> np.ndarray:
 @dataclass(frozen=True)
 class Design:
     """Orthonormal bases of the reduced model (``reduced``, (n, k_0): the constant
-    ``1/sqrt(n)`` first, then the centred covariates' basis) and of the group term after it (``group``, (n, g - 1)); ``df_resid = n - k_0 - (g - 1)``."""
+    ``1/sqrt(n)`` first, then the centred covariates' basis) and of the group term after it
+    (``group``, (n, g - 1)); ``df_resid = n - k_0 - (g - 1)``."""
 
     reduced: np.ndarray
     group: np.ndarray

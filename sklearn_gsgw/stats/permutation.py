@@ -145,7 +145,8 @@ def plan_permutations(codes: np.ndarray, counts, n_permutations: int,
             f"n_permutations={n_permutations:,} is too large: a Monte-Carlo test keeps one "
             f"float per permutation ({8 * n_permutations / 2**20:,.0f} MiB for the null "
             f"distribution) and at most {MAX_PERMUTATIONS:,} are supported; the Monte-Carlo "
-            f"error of p at {MAX_PERMUTATIONS:,} is already below {0.5 / MAX_PERMUTATIONS**0.5:.0e}")
+            f"error of p at {MAX_PERMUTATIONS:,} is already below "
+            f"{0.5 / MAX_PERMUTATIONS**0.5:.0e}")
     return PermutationPlan(False, n_permutations)
 
 
