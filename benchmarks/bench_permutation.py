@@ -177,7 +177,7 @@ def main(argv=None):
     per_perm = {"statsmodels MANOVA(endog, exog) loop": [t / n_base for t in loop],
                 "statsmodels from_formula loop": [t / n_formula for t in formula]}
     totals = {"vectorized engine (draw + four statistics)": median(engine),
-              "GroupShapeTest.fit (+ statsmodels table, checks)": median(estimator)}
+              "GroupShapeTest.fit (+ F table, checks)": median(estimator)}
     totals |= {name: median(t) * B for name, t in per_perm.items()}
     base = median(engine)
     verdict = ("met" if base <= 0.1 else "MISSED") if B == 10_000 else "not tested at this B"
