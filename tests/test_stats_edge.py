@@ -79,8 +79,11 @@ def test_huge_n_permutations_enumerates_or_refuses():
     assert fitted.exact_ and fitted.n_permutations_ == 70
     assert fitted.null_distribution_.shape == (70,)
     X, y = equal_means((15, 15), 2, seed=4)
-    with pytest.raises(ValueError, match=r"n_permutations=100,000,000 is too large.*763 MiB"):
+    with pytest.raises(ValueError, match=r"n_permutations=100,000,000 is too large.*762 MiB"):
         GroupShapeTest(n_permutations=10**8).fit(X, y)
+    # more permutations than the 1.2e8 labelings: enumerating them is refused as well
+    with pytest.raises(ValueError, match=r"155,117,520 distinct relabelings"):
+        GroupShapeTest(n_permutations=10**400).fit(X, y)
 
 
 def test_permutations_are_streamed_in_chunks(monkeypatch):
@@ -117,7 +120,8 @@ def test_memory_error_becomes_a_value_error_naming_the_size(monkeypatch):
         raise MemoryError
 
     monkeypatch.setattr(manova_module, "between_eigenvalues", out_of_memory)
-    with pytest.raises(ValueError, match=r"out of memory on X of shape \(13, 2\)"):
+    message = r"out of memory \(MemoryError\) on X of shape \(13, 2\)"
+    with pytest.raises(ValueError, match=message):
         GroupShapeTest(n_permutations=99).fit(X, y)
 
 

@@ -307,9 +307,10 @@ class GroupShapeTest(BaseEstimator):
             self._set_results(outcome, encoded, design, codes, len(classes))
             self.pairwise_ = (self._pairwise(data, codes, classes, encoded, rng)
                               if len(classes) > 2 else None)
-        except MemoryError as exc:
+        except (MemoryError, OverflowError) as exc:
             raise ValueError(
-                f"GroupShapeTest ran out of memory on X of shape {X.shape} with "
+                f"GroupShapeTest ran out of memory ({type(exc).__name__}) on X of shape "
+                f"{X.shape} with "
                 f"n_permutations={self.n_permutations:,} (test={self.test!r}); use fewer "
                 f"samples, features or permutations") from exc
         self.classes_, self.group_counts_, self.n_groups_ = classes, counts, len(classes)

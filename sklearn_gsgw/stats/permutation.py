@@ -138,15 +138,17 @@ def plan_permutations(codes: np.ndarray, counts, n_permutations: int,
     """
     n = len(codes)
     distinct = count_labelings(counts) if labels_only else math.factorial(n)
-    if distinct <= n_permutations:
+    if distinct <= min(n_permutations, MAX_PERMUTATIONS):
         return PermutationPlan(True, distinct)
     if n_permutations > MAX_PERMUTATIONS:
+        size = (f" ({(8 * n_permutations) >> 20:,} MiB for the null distribution)"
+                if n_permutations < 10**15 else "")
         raise ValueError(
-            f"n_permutations={n_permutations:,} is too large: a Monte-Carlo test keeps one "
-            f"float per permutation ({8 * n_permutations / 2**20:,.0f} MiB for the null "
-            f"distribution) and at most {MAX_PERMUTATIONS:,} are supported; the Monte-Carlo "
-            f"error of p at {MAX_PERMUTATIONS:,} is already below "
-            f"{0.5 / MAX_PERMUTATIONS**0.5:.0e}")
+            f"n_permutations={n_permutations:,} is too large: a permutation test keeps one "
+            f"float per permutation{size}, the {distinct:,} distinct relabelings of these "
+            f"{n} samples are too many to enumerate, and at most {MAX_PERMUTATIONS:,} "
+            f"Monte-Carlo permutations are supported; the Monte-Carlo error of p at "
+            f"{MAX_PERMUTATIONS:,} is already below {0.5 / MAX_PERMUTATIONS**0.5:.0e}")
     return PermutationPlan(False, n_permutations)
 
 
