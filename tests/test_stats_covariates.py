@@ -254,3 +254,25 @@ def test_too_many_features_for_the_covariates_suggests_pca_or_permanova():
         GroupShapeTest(n_permutations=5).fit(X, y, covariates=covariates[["age"]])
     assert GroupShapeTest(n_permutations=5).fit(X[:, :10], y, covariates=covariates[["age"]])
     GroupShapeTest(test="permanova", n_permutations=5).fit(X, y, covariates=covariates)
+
+
+def test_grid_search_passes_covariates_to_the_test_step():
+    from sklearn.decomposition import PCA
+    from sklearn.model_selection import GridSearchCV
+    from sklearn.pipeline import Pipeline
+
+    from sklearn_gsgw.stats import WholeDataSplit, group_test_scoring
+
+    X, y, covariates = cohort((10, 12), n_features=6, shift=1.0, seed=14)
+    pipe = Pipeline([("pca", PCA()), ("test", GroupShapeTest(n_permutations=50,
+                                                             random_state=0))])
+    search = GridSearchCV(pipe, {"pca__n_components": [2, 4]}, cv=WholeDataSplit(),
+                          scoring=group_test_scoring(), refit="neg_log10_p_manova",
+                          error_score="raise")
+    search.fit(X, y, test__covariates=covariates)
+    for row in pd.DataFrame(search.cv_results_).itertuples():
+        direct = GroupShapeTest(n_permutations=50, random_state=0).fit(
+            PCA(row.param_pca__n_components).fit_transform(X), y, covariates=covariates)
+        assert 10 ** -row.mean_test_neg_log10_p_manova == pytest.approx(direct.pvalue_,
+                                                                        rel=1e-9)
+    assert search.best_estimator_[-1].formula_ == "shape ~ age + site + group"

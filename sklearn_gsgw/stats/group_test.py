@@ -195,7 +195,7 @@ class GroupShapeTest(BaseEstimator):
     permutation_pvalues_ : Series
         The same for each of the four MANOVA statistics (on the same permutations), or for
         ``"pseudo-F"``.
-    null_distribution_ : ndarray of shape (n_permutations_,)
+    null_distribution_ : ndarray of shape (``n_permutations_``,)
         The chosen statistic under each evaluated relabeling.
     n_permutations_ : int
         Relabelings evaluated: ``n_permutations``, or the enumeration size when ``exact_``.
