@@ -28,7 +28,7 @@ from .design import (
     encode_covariates,
     model_formula,
 )
-from .manova import MANOVA_ROWS, PVALUE_FLOOR, STATISTICS
+from .manova import MANOVA_ROWS, STATISTICS
 from .multiple_testing import holm
 from .permutation import (
     as_generator,
@@ -304,7 +304,7 @@ class GroupShapeTest(BaseEstimator):
                 data = _permanova.distance_matrix(X, self.metric)
                 outcome = _permanova_test(data, codes, counts, design, self.n_permutations,
                                           rng, labels_only=encoded.n_columns == 0)
-            self._set_results(outcome, encoded, design, codes, len(classes))
+            self._set_results(outcome, design, codes, len(classes))
             self.pairwise_ = (self._pairwise(data, codes, classes, encoded, rng)
                               if len(classes) > 2 else None)
         except (MemoryError, OverflowError) as exc:
@@ -320,7 +320,7 @@ class GroupShapeTest(BaseEstimator):
         self._fit_data = (X.copy(), np.asarray(y).copy())
         return self
 
-    def _set_results(self, outcome: _Outcome, covariates, design, codes, n_groups):
+    def _set_results(self, outcome: _Outcome, design, codes, n_groups):
         self.null_distribution_ = outcome.null
         self.n_permutations_ = int(outcome.plan.n_evaluated)
         self.exact_ = bool(outcome.plan.exact)
@@ -332,7 +332,7 @@ class GroupShapeTest(BaseEstimator):
                                                 design.df_resid)
             self.statistic_ = float(self.manova_.loc[MANOVA_ROWS[self.statistic], "Value"])
             self.log10_pvalue_ = _manova.log10_manova_pvalue(self.manova_, self.statistic)
-            self.pvalue_ = max(10.0 ** self.log10_pvalue_, PVALUE_FLOOR)
+            self.pvalue_ = float(self.manova_.loc[MANOVA_ROWS[self.statistic], "Pr > F"])
             self.permutation_pvalues_ = pd.Series(outcome.pvalues, name="permutation p")[
                 list(STATISTICS)]
             self.partial_eta_squared_ = _manova.partial_eta_squared(self.manova_,
