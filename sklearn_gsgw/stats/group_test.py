@@ -1,0 +1,495 @@
+"""GroupShapeTest: MANOVA/MANCOVA or PERMANOVA of a group difference in shape, with
+permutation p-values, effect sizes and pairwise comparisons.
+
+The maths (models, permutation schemes, p-value floors) is in ``docs/stats.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import combinations
+from numbers import Integral
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, _fit_context
+from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from . import manova as _manova
+from . import permanova as _permanova
+from .design import (
+    WHOLE_DATA_HINT,
+    Covariates,
+    Design,
+    build_design,
+    check_groups,
+    encode_covariates,
+    model_formula,
+)
+from .manova import MANOVA_ROWS, STATISTICS
+from .multiple_testing import holm
+from .permutation import (
+    as_generator,
+    chunk_size,
+    count_as_extreme,
+    iter_plan,
+    permutation_pvalue,
+    plan_permutations,
+    standardized_effect,
+)
+
+PSEUDO_F = "pseudo-F"
+PAIRWISE_COLUMNS = ["group_1", "group_2", "n_1", "n_2", "statistic", "permutation_pvalue",
+                    "holm_pvalue"]
+# score(X, y) reuses the fit when max|X - X_fit| <= this times max|X_fit| (and y is equal):
+# re-transforming the same data through a pipeline changes it only by rounding.
+SAME_DATA_RTOL = 1e-6
+
+
+@dataclass
+class _Outcome:
+    """One test of the group term: the observed statistics and their permutation nulls."""
+
+    observed: dict
+    null: np.ndarray  # the chosen statistic, one value per evaluated relabeling
+    pvalues: dict
+    z: float
+    plan: object
+    extra: dict
+
+
+def _smaller_is_extreme(statistic: str) -> bool:
+    return statistic == "wilks"  # small Wilks' lambda = strong group difference
+
+
+def _permutation_test(evaluate, observed: dict, chosen: str, codes, counts, *, labels_only,
+                      n_permutations, rng, width) -> _Outcome:
+    """Stream the permutations of the plan through ``evaluate`` (perms -> dict of arrays)."""
+    plan = plan_permutations(codes, counts, n_permutations, labels_only)
+    extreme = dict.fromkeys(observed, 0)
+    null = []
+    for chunk in iter_plan(plan, codes, labels_only, rng, chunk_size(len(codes), width)):
+        values = evaluate(chunk)
+        for name, array in values.items():
+            extreme[name] += count_as_extreme(array, observed[name], _smaller_is_extreme(name))
+        null.append(values[chosen])
+    null = np.concatenate(null)
+    pvalues = {name: permutation_pvalue(k, plan) for name, k in extreme.items()}
+    z = standardized_effect(null, observed[chosen], _smaller_is_extreme(chosen))
+    return _Outcome(observed, null, pvalues, z, plan, {})
+
+
+def _manova_test(Y, codes, counts, covariates: Covariates, design: Design, statistic,
+                 n_permutations, rng) -> _Outcome:
+    with_covariates = covariates.n_columns > 0
+    U, theta, complement = _manova.fit_manova(Y, codes, counts, covariates, design)
+    observed = {name: float(value[0]) for name, value in
+                _manova.statistics_from_eigenvalues(theta, complement).items()}
+
+    def evaluate(perms):
+        return _manova.statistics_from_eigenvalues(*_manova.between_eigenvalues(
+            U, codes, counts, design, perms, covariates=with_covariates))
+
+    outcome = _permutation_test(evaluate, observed, statistic, codes, counts,
+                                labels_only=not with_covariates, n_permutations=n_permutations,
+                                rng=rng, width=design.reduced.shape[1] + len(counts)
+                                + Y.shape[1])
+    outcome.extra = {"theta": theta[0], "complement": complement[0]}
+    return outcome
+
+
+def _permanova_test(D, codes, counts, design: Design, n_permutations, rng,
+                    labels_only) -> _Outcome:
+    G = _permanova.gower_centred(D)
+    total = float(np.trace(G))
+    if not total > 0:
+        raise ValueError("PERMANOVA: all distances are zero (the shapes are identical), "
+                         "there is no variation to test")
+    G_r = _permanova.reduced_residual(G, design)
+    identity = np.arange(len(codes))[None]
+    ss_group, ss_resid = _permanova.sums_of_squares(G_r, design, identity)
+    observed = {PSEUDO_F: float(_permanova.pseudo_f(ss_group, ss_resid, design)[0])}
+
+    def evaluate(perms):
+        return {PSEUDO_F: _permanova.pseudo_f(*_permanova.sums_of_squares(G_r, design, perms),
+                                              design)}
+
+    outcome = _permutation_test(evaluate, observed, PSEUDO_F, codes, counts,
+                                labels_only=labels_only, n_permutations=n_permutations,
+                                rng=rng, width=len(codes) + design.reduced.shape[1])
+    outcome.extra = {"ss_group": float(ss_group[0]), "ss_resid": float(ss_resid[0]),
+                     "ss_total": total}
+    return outcome
+
+
+class GroupShapeTest(BaseEstimator):
+    """Test of a group difference in shape descriptors, after optional covariates.
+
+    ``fit(X, y, covariates=None)`` tests H0: the group term adds nothing to the model
+    ``shape ~ covariates + group`` (a marginal, type-II test of the group after the
+    covariates; without covariates, H0: equal group means / distributions).
+
+    - ``test="manova"`` (MANCOVA with covariates): the error and hypothesis SSCP matrices of
+      the group term, ``E = Y^T (I - H_1) Y`` and ``H = Y^T (H_1 - H_0) Y`` (``H_0``, ``H_1``
+      the hat matrices of ``[1, C]`` and ``[1, C, D]``, ``D`` the group dummies), the four
+      statistics of the eigenvalues of ``(E + H)^-1 H`` and their F approximations, as
+      statsmodels' ``MANOVA.from_formula("Y ~ cov + C(group)")`` reports for ``C(group)``.
+    - ``test="permanova"``: Anderson's pseudo-F ``(tr((H_1 - H_0) G) / (g - 1)) /
+      (tr((I - H_1) G) / (n - k_0 - g + 1))`` of the Gower-centred ``G = -1/2 J D^(2) J`` of
+      the ``metric`` distances (``k_0`` columns of ``[1, C]``). It needs no PCA: X may have
+      more features than samples.
+
+    Permutation p-values: without covariates the group labels are permuted; with covariates
+    the residuals of the reduced model ``shape ~ covariates`` are permuted and added back to
+    its fitted values (Freedman-Lane; for PERMANOVA on the residual Gower matrix, as
+    ``vegan::adonis2(..., by="margin")``). When the number of distinct relabelings
+    (``n! / prod n_k!`` without covariates, ``n!`` with) is at most ``n_permutations``, all of
+    them are enumerated and the p-value is exact.
+
+    Parameters
+    ----------
+    test : {"manova", "permanova"}, default="manova"
+    statistic : {"wilks", "pillai", "hotelling-lawley", "roy"}, default="wilks"
+        The MANOVA statistic, from the eigenvalues theta of ``(E + H)^-1 H``: Wilks'
+        ``prod(1 - theta)`` (small = strong effect), Pillai's ``sum theta``,
+        Hotelling-Lawley ``sum theta / (1 - theta)`` and Roy's greatest root
+        ``max theta / (1 - theta)``. Ignored by ``test="permanova"`` (pseudo-F).
+    metric : str or callable, default="euclidean"
+        PERMANOVA only: any metric of ``scipy.spatial.distance.pdist``, or ``"precomputed"``
+        for an (n, n) distance matrix given as X.
+    n_permutations : int, default=1000
+        Monte-Carlo permutations (at most 10**7), unless the distinct relabelings are fewer
+        (then all are enumerated).
+    score_pvalue : {"manova", "permutation"}, default="manova"
+        Which p-value :meth:`score` turns into ``-log10 p``; with ``test="permanova"`` both
+        mean the permutation p.
+    tie_break : {"manova"} or None, default="manova"
+        For ``score_pvalue="permutation"`` (MANOVA): break ties between equal permutation
+        p-values by the MANOVA p (see :meth:`score`). None scores the plain ``-log10`` of the
+        permutation p.
+    random_state : None, int, numpy Generator or RandomState, default=None
+        Seed of the permutations (:func:`draw_permutations`); the pairwise tests continue
+        the same stream.
+
+    Attributes
+    ----------
+    manova_ : DataFrame of shape (4, 5) or None
+        statsmodels' table of the group term (``multivariate_stats``): rows ``"Wilks'
+        lambda"``, ``"Pillai's trace"``, ``"Hotelling-Lawley trace"``, ``"Roy's greatest
+        root"``; columns ``"Value"``, ``"Num DF"``, ``"Den DF"``, ``"F Value"``, ``"Pr > F"``.
+        None with ``test="permanova"``.
+    statistic_ : float
+        The chosen statistic (MANOVA) or the pseudo-F (PERMANOVA) of the observed data.
+    pvalue_ : float
+        MANOVA: the F-approximation p of ``statistic``; PERMANOVA: ``permutation_pvalue_``.
+        Never below the smallest positive normal float (2.2e-308).
+    log10_pvalue_ : float
+        ``log10 pvalue_`` from the log survival function, finite (and exact) also where
+        ``pvalue_`` is floored.
+    permutation_pvalue_ : float
+        Monte Carlo: ``(1 + #{b : stat_b at least as extreme}) / (1 + n_permutations)``;
+        exact enumeration: ``#{relabelings at least as extreme} / #relabelings``. "At least as
+        extreme" is <= for Wilks, >= otherwise, with relative ties within ``1e-9``.
+    permutation_pvalues_ : Series
+        The same for each of the four MANOVA statistics (on the same permutations), or for
+        ``"pseudo-F"``.
+    null_distribution_ : ndarray of shape (``n_permutations_``,)
+        The chosen statistic under each evaluated relabeling.
+    n_permutations_ : int
+        Relabelings evaluated: ``n_permutations``, or the enumeration size when ``exact_``.
+    exact_ : bool
+        Whether all distinct relabelings were enumerated.
+    z_ : float
+        Standardized effect size ``(s - mean(null)) / sd(null)`` of the observed statistic
+        against ``null_distribution_`` (RRPP's Z), sign flipped for Wilks so that positive
+        means stronger than the null.
+    r2_ : float or None
+        PERMANOVA: ``R^2 = SS_group / SS_total`` of the group term (as adonis2). None for
+        MANOVA.
+    partial_eta_squared_ : float
+        MANOVA: ``df1 F / (df1 F + df2)`` of the chosen statistic (SPSS); PERMANOVA:
+        ``SS_group / (SS_group + SS_resid)``.
+    mahalanobis_d2_ : float or None
+        Two groups, MANOVA: ``b^T S^-1 b`` of the covariate-adjusted mean difference ``b``
+        with ``S = E / df_resid`` (the pooled within-group covariance without covariates);
+        None otherwise.
+    formula_ : str
+        The model, e.g. ``"shape ~ age + height + group"``.
+    covariate_names_ : list of str
+        Covariate names (DataFrame columns, or ``"covariate0"``, ... for arrays); [] if none.
+    covariate_columns_ : list of str
+        The encoded columns (categorical ones one-hot, e.g. ``"site[T.B]"``).
+    pairwise_ : DataFrame or None
+        Three or more groups: every pair, columns ``group_1, group_2, n_1, n_2, statistic,
+        permutation_pvalue, holm_pvalue`` (same test and covariates as the omnibus test);
+        None for two groups.
+    classes_ : ndarray of shape (n_groups,)
+        Sorted group labels.
+    group_counts_ : ndarray of shape (n_groups,)
+    n_groups_ : int
+    n_features_in_ : int
+    feature_names_in_ : ndarray of shape (``n_features_in_``,)
+        Only when X has string column names.
+
+    Notes
+    -----
+    Checked with a ``ValueError``: at least two groups of at least two members, finite X;
+    covariates without missing values, without constant or linearly dependent columns, not
+    collinear with the group, and ``n - (covariates + groups) >= 1``. MANOVA also needs no
+    constant feature, full column rank and ``n_features <= n - covariates - groups``
+    (reduce with PCA first).
+    """
+
+    _parameter_constraints = {
+        "test": [StrOptions({"manova", "permanova"})],
+        "statistic": [StrOptions(set(STATISTICS))],
+        "metric": [str, callable],
+        "n_permutations": [Interval(Integral, 1, None, closed="left")],
+        "score_pvalue": [StrOptions({"manova", "permutation"})],
+        "tie_break": [StrOptions({"manova"}), None],
+        "random_state": ["random_state", np.random.Generator],
+    }
+
+    def __init__(self, *, test="manova", statistic="wilks", metric="euclidean",
+                 n_permutations=1000, score_pvalue="manova", tie_break="manova",
+                 random_state=None):
+        self.test = test
+        self.statistic = statistic
+        self.metric = metric
+        self.n_permutations = n_permutations
+        self.score_pvalue = score_pvalue
+        self.tie_break = tie_break
+        self.random_state = random_state
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.required = True
+        tags.requires_fit = True
+        tags.input_tags.pairwise = self.test == "permanova" and self.metric == "precomputed"
+        return tags
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y, covariates=None):
+        """Run the test of the group term (and, for three or more groups, the pairwise tests).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Descriptors (PCA scores for MANOVA; any width for PERMANOVA), or an (n, n)
+            distance matrix with ``metric="precomputed"``.
+        y : array-like of shape (n_samples,)
+            Group labels (any hashable, sortable type).
+        covariates : array-like or DataFrame of shape (n_samples, n_covariates), optional
+            Numeric columns as they are; categorical columns (category, object, string or
+            bool dtype) one-hot encoded, first sorted level as the reference.
+
+        Returns
+        -------
+        self : GroupShapeTest
+        """
+        X, y = validate_data(self, X, y, dtype=np.float64, ensure_min_samples=2)
+        classes, codes, counts = check_groups(y)
+        encoded = encode_covariates(covariates, len(codes))
+        design = build_design(codes, len(classes), encoded)
+        rng = as_generator(self.random_state)
+        try:
+            if self.test == "manova":
+                self._check_features(X, design, len(classes))
+                outcome = _manova_test(X, codes, counts, encoded, design, self.statistic,
+                                       self.n_permutations, rng)
+                data = X
+            else:
+                data = _permanova.distance_matrix(X, self.metric)
+                outcome = _permanova_test(data, codes, counts, design, self.n_permutations,
+                                          rng, labels_only=encoded.n_columns == 0)
+            self._set_results(outcome, design, codes, len(classes))
+            self.pairwise_ = (self._pairwise(data, codes, classes, encoded, rng)
+                              if len(classes) > 2 else None)
+        except (MemoryError, OverflowError) as exc:
+            raise ValueError(
+                f"GroupShapeTest ran out of memory ({type(exc).__name__}) on X of shape "
+                f"{X.shape} with "
+                f"n_permutations={self.n_permutations:,} (test={self.test!r}); use fewer "
+                f"samples, features or permutations") from exc
+        self.classes_, self.group_counts_, self.n_groups_ = classes, counts, len(classes)
+        self.formula_ = model_formula(encoded.names)
+        self.covariate_names_ = list(encoded.names)
+        self.covariate_columns_ = list(encoded.columns)
+        self._fit_data = (X.copy(), np.asarray(y).copy())
+        return self
+
+    def _set_results(self, outcome: _Outcome, design, codes, n_groups):
+        self.null_distribution_ = outcome.null
+        self.n_permutations_ = int(outcome.plan.n_evaluated)
+        self.exact_ = bool(outcome.plan.exact)
+        self._pvalue_denominator = outcome.plan.pvalue_denominator
+        self.z_ = float(outcome.z)
+        if self.test == "manova":
+            theta, complement = outcome.extra["theta"], outcome.extra["complement"]
+            self.manova_ = _manova.manova_table(theta, self.n_features_in_, n_groups,
+                                                design.df_resid)
+            self.statistic_ = float(self.manova_.loc[MANOVA_ROWS[self.statistic], "Value"])
+            self.log10_pvalue_ = _manova.log10_manova_pvalue(self.manova_, self.statistic)
+            self.pvalue_ = float(self.manova_.loc[MANOVA_ROWS[self.statistic], "Pr > F"])
+            self.permutation_pvalues_ = pd.Series(outcome.pvalues, name="permutation p")[
+                list(STATISTICS)]
+            self.partial_eta_squared_ = _manova.partial_eta_squared(self.manova_,
+                                                                    self.statistic)
+            self.mahalanobis_d2_ = (_manova.mahalanobis_d2(theta[0], complement[0], codes,
+                                                           design)
+                                    if n_groups == 2 else None)
+            self.r2_ = None
+        else:
+            ss = outcome.extra
+            self.manova_ = None
+            self.statistic_ = outcome.observed[PSEUDO_F]
+            self.permutation_pvalues_ = pd.Series(outcome.pvalues, name="permutation p")
+            self.pvalue_ = float(self.permutation_pvalues_[PSEUDO_F])
+            self.log10_pvalue_ = math.log10(self.pvalue_)
+            self.r2_ = ss["ss_group"] / ss["ss_total"]
+            self.partial_eta_squared_ = ss["ss_group"] / (ss["ss_group"] + ss["ss_resid"])
+            self.mahalanobis_d2_ = None
+        self.permutation_pvalue_ = float(self.permutation_pvalues_.iloc[0]
+                                         if self.test == "permanova"
+                                         else self.permutation_pvalues_[self.statistic])
+
+    def _pairwise(self, data, codes, classes, covariates: Covariates, rng) -> pd.DataFrame:
+        """Every pair of groups, tested like the omnibus test on those groups' samples."""
+        rows = []
+        for first, second in combinations(range(len(classes)), 2):
+            rows_idx = np.flatnonzero((codes == first) | (codes == second))
+            sub_codes = (codes[rows_idx] == second).astype(np.intp)
+            counts = np.bincount(sub_codes, minlength=2)
+            sub_cov = Covariates(covariates.matrix[rows_idx], covariates.names,
+                                 covariates.columns)
+            pair = f"{classes[first]!r} vs {classes[second]!r}"
+            try:
+                design = build_design(sub_codes, 2, sub_cov, strict=False)
+                if self.test == "manova":
+                    self._check_features(data[rows_idx], design, 2)
+                    outcome = _manova_test(data[rows_idx], sub_codes, counts, sub_cov, design,
+                                           self.statistic, self.n_permutations, rng)
+                    name = self.statistic
+                else:
+                    outcome = _permanova_test(data[np.ix_(rows_idx, rows_idx)], sub_codes,
+                                              counts, design, self.n_permutations, rng,
+                                              labels_only=sub_cov.n_columns == 0)
+                    name = PSEUDO_F
+            except ValueError as exc:
+                raise ValueError(f"pairwise test {pair}: {exc}") from exc
+            rows.append([classes[first], classes[second], int(counts[0]), int(counts[1]),
+                         outcome.observed[name], outcome.pvalues[name]])
+        table = pd.DataFrame(rows, columns=PAIRWISE_COLUMNS[:-1])
+        table["holm_pvalue"] = holm(table["permutation_pvalue"].to_numpy())
+        return table
+
+    def _check_features(self, X, design: Design, n_groups):
+        names = getattr(self, "feature_names_in_", None)
+        constant = np.flatnonzero(np.ptp(X, axis=0) == 0)
+        if len(constant):
+            which = list(names[constant]) if names is not None else constant.tolist()
+            raise ValueError(f"X has constant feature(s) {which} (zero variance); drop them or "
+                             f"reduce X with PCA first")
+        n_samples, n_features = X.shape
+        n_covariates = design.reduced.shape[1] - 1
+        df = design.df_resid
+        if n_features > df:
+            covs = f" - {n_covariates}" if n_covariates else ""
+            raise ValueError(
+                f"too many features for the sample size: {n_features} features but only "
+                f"n_samples{' - n_covariates' if n_covariates else ''} - n_groups = "
+                f"{n_samples}{covs} - {n_groups} = {df} residual degrees of freedom, so the "
+                f"within-group SSCP matrix is singular (Wilks' lambda = 0); reduce X first, "
+                f"e.g. with PCA(n_components<={df}), or use test='permanova'")
+
+    # -- scoring ---------------------------------------------------------------------------
+
+    def _check_fitted_data(self, X, y):
+        """Raise unless (X, y) are the data of the fit (up to rounding)."""
+        check_is_fitted(self)
+        X = validate_data(self, X, reset=False, dtype=np.float64)
+        y = np.asarray(y)
+        X_fit, y_fit = self._fit_data
+        scale = max(float(np.abs(X_fit).max(initial=0.0)), np.finfo(np.float64).tiny)
+        same = (X.shape == X_fit.shape and y.shape == y_fit.shape and np.array_equal(y, y_fit)
+                and float(np.abs(X - X_fit).max(initial=0.0)) <= SAME_DATA_RTOL * scale)
+        if same:
+            return
+        groups = pd.unique(pd.Series(y, dtype=object))
+        one_group = (f"; this y holds a single group ({groups[0]!r}), as a cross-validation "
+                     f"fold can" if len(groups) == 1 else "")
+        raise ValueError(
+            f"GroupShapeTest.score measures the group difference of the data it was fitted "
+            f"on, and got other data (X of shape {X.shape}, fitted on {X_fit.shape})"
+            f"{one_group}. A group test has no held-out score, so splitters such as KFold do "
+            f"not apply: {WHOLE_DATA_HINT} (sklearn_gsgw.stats.WholeDataSplit, train = test = "
+            f"all samples)")
+
+    def neg_log10_pvalue(self, X, y, *, pvalue=None, statistic=None, tie_break="default"):
+        """``-log10`` of a p-value of the fitted group test; higher = stronger difference.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+        y : array-like of shape (n_samples,)
+            Must be the data the estimator was fitted on (as with :class:`WholeDataSplit`);
+            other data raise a ``ValueError``.
+        pvalue : {"manova", "permutation"} or None
+            Defaults to ``score_pvalue``.
+        statistic : {"wilks", "pillai", "hotelling-lawley", "roy"} or None
+            Defaults to ``statistic``.
+        tie_break : {"manova"}, None or "default"
+            Defaults to the ``tie_break`` parameter; see :meth:`score`.
+
+        Returns
+        -------
+        float
+        """
+        self._check_fitted_data(X, y)
+        pvalue = self.score_pvalue if pvalue is None else pvalue
+        statistic = self.statistic if statistic is None else statistic
+        tie_break = self.tie_break if tie_break == "default" else tie_break
+        if statistic not in STATISTICS or pvalue not in ("manova", "permutation"):
+            raise ValueError(f"unknown statistic {statistic!r} or p-value {pvalue!r}")
+        if self.test == "permanova":
+            return float(-math.log10(self.permutation_pvalue_))
+        manova_score = -_manova.log10_manova_pvalue(self.manova_, statistic)
+        if pvalue == "manova":
+            return float(manova_score) + 0.0  # no -0.0 for p = 1
+        score = -math.log10(self.permutation_pvalues_[statistic])
+        if tie_break == "manova":
+            weight = 0.1 * math.log10(1.0 + 1.0 / (self._pvalue_denominator - 1))
+            score += weight * manova_score / (1 + manova_score)
+        return float(score)
+
+    def score(self, X, y):
+        """``-log10 p`` of the fitted group test: higher means a stronger group difference.
+
+        With ``score_pvalue="manova"`` the p is the F-approximation p of ``statistic``
+        (through the log survival function: finite and ordered even below 1e-308). With
+        ``score_pvalue="permutation"`` it is the permutation p, which takes the values
+        ``k / N`` (``N = n_permutations + 1``, or the enumeration size): many settings of a
+        sweep can sit at the floor ``1 / N``. With ``tie_break="manova"`` the score is
+
+            ``-log10 p_perm + delta * q / (1 + q)``, ``q = -log10 p_manova``,
+            ``delta = 0.1 * log10(1 + 1 / (N - 1))``,
+
+        so equal permutation p-values are ordered by the MANOVA p while distinct permutation
+        p-values keep their order. With ``test="permanova"`` the score is ``-log10`` of the
+        permutation p.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+        y : array-like of shape (n_samples,)
+            The fitted data: a group test has no held-out score, so other data (a
+            cross-validation fold) raise a ``ValueError`` that points to
+            :class:`WholeDataSplit`.
+
+        Returns
+        -------
+        float
+        """
+        return self.neg_log10_pvalue(X, y)
