@@ -78,7 +78,7 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
 
 def _build_parser() -> argparse.ArgumentParser:
     from .study import DESCRIPTORS
-    from .study.core import DEFAULT_DESCRIPTORS
+    from .study import DEFAULT_DESCRIPTORS
 
     parser = argparse.ArgumentParser(
         prog=PROG,
@@ -154,11 +154,12 @@ def _run_and_report(table, args, **study_options) -> int:
 
 
 def _print_summary(result, files) -> None:
-    from .study import SIDE_NAMES
+    from .study.names import side_label
     from .study.report import format_pvalue
 
     for side, table in result.tables.items():
-        print(f"\n{SIDE_NAMES.get(side, side)} (MANOVA p / permutation p)")
+        tests = " / ".join(dict.fromkeys(table.columns.get_level_values(1)))
+        print(f"\n{side_label(side)} ({tests})")
         shown = table.map(format_pvalue)
         shown.columns = [f"{d} {t.split()[0]}" for d, t in table.columns]
         print(shown.to_string())

@@ -128,7 +128,7 @@ def test_a_bones_pvalues_do_not_depend_on_the_other_bones(small_table, small_res
 
 def test_each_bone_side_has_its_own_documented_permutation_stream(small_result):
     from sklearn_gsgw.stats import GroupShapeTest
-    from sklearn_gsgw.study.core import _bone_side_seed
+    from sklearn_gsgw.study.group_tests import bone_side_seed as _bone_side_seed
 
     r = small_result
     entropy = np.random.SeedSequence(0).entropy
@@ -316,11 +316,25 @@ def test_bad_tables_and_parameters_raise_clear_errors(small_table):
         run_study(one_group, sensitivity=None)
 
 
-def test_groups_too_small_are_skipped_with_a_note(small_table):
-    table = small_table[~((small_table["bone"] == "lun") & (small_table["sex"] == "M"))]
+def test_groups_too_small_get_a_row_with_a_note_instead_of_pvalues(small_table):
+    # the lunate keeps one male: a group of one subject cannot be tested
+    drop = (small_table["bone"] == "lun") & (small_table["sex"] == "M") & (
+        small_table["subject"] != small_table.loc[small_table["sex"] == "M", "subject"].min())
+    table = small_table[~drop]
     result = run_study(table, descriptors=("gps",), n_permutations=19, sensitivity=None)
-    assert "Lunate" not in result.tables["R"].index
-    assert any("Lunate: skipped" in note for note in result.notes)
+    for side in ("R", "L"):
+        assert list(result.tables[side].index) == ["Capitate", "Hamate", "Lunate"]
+        assert result.tables[side].loc["Lunate"].isna().all()
+        assert result.tables[side].loc["Hamate"].notna().all()
+    lunate = result.results.query("bone == 'lun'")
+    assert len(lunate) == 2 and lunate[["manova_p", "permutation_p", "manova_p_holm"]].isna().all().all()
+    assert lunate["n_samples"].tolist() == [5, 5] and lunate["group_sizes"].eq("F:4;M:1").all()
+    assert all("fewer than 2 subjects" in note and "M: 1" in note for note in lunate["note"])
+    assert any("Right wrist, Lunate: not tested" in note for note in result.notes)
+    # the corrections of each side are over the two tested bones only
+    tested = result.results.query("side == 'R' and bone != 'lun'")
+    np.testing.assert_allclose(tested["manova_p_holm"],
+                               multipletests(tested["manova_p"], method="holm")[1])
 
 
 # --------------------------------------------------------------------------- report

@@ -5,11 +5,19 @@ Layout of the output folder::
     report.md          tables (bold = better p, dagger = p > 0.05), methods, notes
     report.html        the same, self-contained: CSS inline, figures as base64 PNG
     results.csv        one row per (side, bone, descriptor) test, all p-values
+    skipped.csv        the meshes left out by on_error="skip" (path, subject, bone, side,
+                       reason); only the header when none was
     table_<side>.csv   the paper's table for one side (bones x descriptor x test)
     corrected_<side>.csv  Holm and Benjamini-Hochberg corrected p-values
+    pairwise.csv       with three or more groups: every pair of groups per test
     sensitivity.csv    MANOVA p over resolution x number of eigenvalues
     parameters.json    every parameter, the package version and the seed
     figures/*.png      (a) GSGW codes, (b) kernel bank, (c) sensitivity, (d) eigenfunctions
+
+Every file is written to a temporary name in its folder and renamed into place
+(``os.replace``), and ``report.html`` comes last, so an interrupted run never leaves a
+half-written file, nor a ``report.html`` that looks complete. A folder that already holds
+a report is refused unless ``overwrite=True``.
 """
 
 from __future__ import annotations
@@ -17,25 +25,34 @@ from __future__ import annotations
 import base64
 import html
 import json
+import os
+import re
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .core import BONE_NAMES, DESCRIPTORS, SIDE_NAMES, StudyResult
+from .names import DESCRIPTORS, bone_label, ordered_bones, side_label
+from .result import StudyResult
 
-__all__ = ["format_pvalue", "make_figures", "methods_text", "write_report"]
+__all__ = ["format_pvalue", "make_figures", "methods_text", "side_file_suffix", "write_report"]
 
 ALPHA = 0.05
 #: Descriptors that the bold "better p" marks compare, as in the paper (GSGW against GPS).
 COMPARED = ("GSGW", "GPS")
 SIDE_FILES = {"R": "right", "L": "left"}
+#: Files whose presence means that a folder already holds a report.
+REPORT_MARKERS = ("report.html", "report.md", "results.csv")
+# every file name write_report may write (stale ones are removed on overwrite)
+_REPORT_FILES = re.compile(r"(report\.(md|html)|(results|skipped|pairwise|sensitivity)\.csv|"
+                           r"parameters\.json|(table|corrected)_[A-Za-z0-9_-]+\.csv|"
+                           r"figures/(gsgw_codes|kernel_bank|sensitivity|eigenfunctions)\.png)")
 KERNEL_FORMULAS = {"mexican_hat": " g(x) = x exp(-x)"}
 
 FIGURE_CAPTIONS = {
-    "gsgw_codes": "(a) GSGW codes of two bones of different type (top) and of three bones of "
-                  "the same type (bottom).",
+    "gsgw_codes": "(a) GSGW codes of two bones of different type (top, when the study has "
+                  "two bones) and of up to three bones of the same type (bottom).",
     "kernel_bank": "(b) Spectrum modulation by the Mexican-hat kernel bank at R = 1, 5, 15 and "
                    "30: scaling function (red), wavelets (blue), their squared sum G (black) and "
                    "its frame bounds A (dotted) and B (dash-dotted).",
@@ -125,16 +142,39 @@ def _html_table(table: pd.DataFrame, better: pd.DataFrame | None, caption: str) 
 def _side_caption(result: StudyResult, side: str, corrected: bool = False,
                   marker: str = "†") -> str:
     group = result.parameters["group_column"]
-    name = SIDE_NAMES.get(side, f"Side {side}")
+    name = side_label(side)
     if corrected:
         return (f"{name}: multiple-comparison corrected p-values (Holm and Benjamini-Hochberg "
                 f"across the bones of this side, per descriptor and test).")
-    return (f"{name}: comparison of the bones between {group} groups by MANOVA and permutation "
-            f"test. Bold: the better (smaller) p of GSGW and GPS; highlighted{marker}: "
+    how = ("PERMANOVA (permutation test)" if result.parameters.get("test") == "permanova"
+           else "MANOVA and permutation test")
+    return (f"{name}: comparison of the bones between {group} groups by {how}. Bold: the better (smaller) p of GSGW and GPS; highlighted{marker}: "
             f"p > {ALPHA}.")
 
 
 # --------------------------------------------------------------------------- methods
+
+
+def _test_methods(p: dict, sizes) -> str:
+    """The sentence of methods_text that describes the model and the tests."""
+    covariates = p.get("covariates") or []
+    after = (f", the group term tested after the covariates {', '.join(covariates)}"
+             if covariates else "")
+    groups = (f"difference between the '{p['group_column']}' groups (sizes per bone: "
+              f"{', '.join(map(str, sizes))}; test {p.get('test', 'manova')!s}, model "
+              f"{p.get('formula', 'shape ~ ' + p['group_column'])!s}{after}) ")
+    permutations = (f"{p['n_permutations']} permutations, p = (1 + #{{as extreme}}) / "
+                    f"(1 + {p['n_permutations']})")
+    scheme = "Freedman-Lane residual permutation" if covariates else "label-permutation test"
+    if p.get("test") == "permanova":
+        return (f"For every side, bone and descriptor the descriptor matrix itself (no PCA) "
+                f"was tested for a {groups}by PERMANOVA (pseudo-F of the Euclidean distances, "
+                f"{scheme}) with {permutations},")
+    return (f"For every side, bone and descriptor the descriptor matrix was reduced by PCA "
+            f"to {p['n_components']} components (whitened; capped at n - g - c and at the "
+            f"numerical rank), then tested for a {groups}by "
+            f"{'MANCOVA' if covariates else 'one-way MANOVA'} ({p['statistic']} statistic, "
+            f"F approximation) and by a {scheme} with {permutations},")
 
 
 def methods_text(result: StudyResult) -> str:
@@ -165,22 +205,20 @@ def methods_text(result: StudyResult) -> str:
         f"weighting a_j^2 (the paper's); 'unit area' is the same GSGW of each spectrum "
         f"rescaled to unit surface area (lambda A, phi sqrt(A), a / A), which removes size; "
         f"'normalized weighting' uses (a_j / mean a)^2. GPS embedding: 1 / sqrt(lambda_i A), "
-        f"i = 2..{p['n_eigs']}. For every side, bone and descriptor the descriptor matrix was "
-        f"reduced by PCA to {p['n_components']} components (whitened; capped at n - g and at "
-        f"the numerical rank), then tested for a "
-        f"difference between the '{p['group_column']}' groups (sizes per bone: "
-        f"{', '.join(map(str, sizes))}) by one-way MANOVA ({p['statistic']} statistic, "
-        f"F approximation) and by a label-permutation test with {p['n_permutations']} "
-        f"permutations, p = (1 + #{{as extreme}}) / (1 + {p['n_permutations']}), random seed "
+        f"i = 2..{p['n_eigs']}. "
+        + _test_methods(p, sizes) + f" random seed "
         f"{p['random_state']} (one stream per bone-side derived from the seed, the same "
         f"permutations for every descriptor of a bone-side). "
         f"Corrected p-values: Holm and Benjamini-Hochberg, family = {p['correction_family']}."
     )
+    if "on_error" in p:
+        text += (f" Meshes that could not be read or solved: on_error = {p['on_error']!s} "
+                 f"({p.get('n_skipped', 0)!s} skipped).")
     if p.get("sensitivity"):
         side, bone = p["sensitivity"]
         text += (
-            f" Sensitivity: MANOVA p of the {BONE_NAMES.get(bone, bone).lower()} "
-            f"({SIDE_NAMES.get(side, side).lower()}) over R in {p['sensitivity_resolutions']} "
+            f" Sensitivity: MANOVA p of the {bone_label(bone).lower()} "
+            f"({side_label(side).lower()}) over R in {p['sensitivity_resolutions']} "
             f"and number of eigenvalues in {p['sensitivity_n_eigs']}, by GridSearchCV "
             f"(GSGWTransformer -> RankCappedPCA -> GroupShapeTest, whole-cohort split) on the "
             f"same spectra."
@@ -204,7 +242,7 @@ def _rows(result: StudyResult, *, side=None, bone=None) -> np.ndarray:
 def _label(result: StudyResult, i: int) -> str:
     row = result.meta.iloc[i]
     group = result.parameters["group_column"]
-    return (f"{BONE_NAMES.get(row['bone'], row['bone'])}, subject {row['subject']} "
+    return (f"{bone_label(row['bone'])}, subject {row['subject']} "
             f"({row['side']}, {group} {row[group]})")
 
 
@@ -244,7 +282,7 @@ def make_figures(result: StudyResult) -> dict:
 
     figures = {}
     side = result.sides[0]  # the first table's side (right wrist when present)
-    present = list(dict.fromkeys(result.meta.loc[_rows(result, side=side), "bone"]))
+    present = ordered_bones(result.meta.loc[_rows(result, side=side), "bone"])
     pair = ["cap", "lun"] if {"cap", "lun"} <= set(present) else present[:2]
     first = pair[0]
     panels = []
@@ -253,7 +291,7 @@ def make_figures(result: StudyResult) -> dict:
         panels.append(("Two bones of different type", _gsgw_codes(result, rows)))
     candidates = _rows(result, side=side, bone=first)
     same = candidates[np.unique(np.linspace(0, len(candidates) - 1, 3).round().astype(int))]
-    panels.append((f"Three bones of the same type ({BONE_NAMES.get(first, first)})",
+    panels.append((f"Bones of the same type ({bone_label(first)})",
                    _gsgw_codes(result, same)))
     figures["gsgw_codes"] = plotting.plot_gsgw_codes(panels)
 
@@ -264,8 +302,8 @@ def make_figures(result: StudyResult) -> dict:
     if result.sensitivity is not None:
         s_side, s_bone = sens
         figures["sensitivity"] = plotting.plot_sensitivity(
-            result.sensitivity, title=f"MANOVA p, {BONE_NAMES.get(s_bone, s_bone).lower()} "
-                                      f"({SIDE_NAMES.get(s_side, s_side).lower()})")
+            result.sensitivity, title=f"MANOVA p, {bone_label(s_bone).lower()} "
+                                      f"({side_label(s_side).lower()})")
     if shown.mesh is not None and shown.n_eigs >= 5:
         figures["eigenfunctions"] = plotting.plot_eigenfunctions(
             shown, (1, 2, 3, 4), title=_label(result, shown_row))
@@ -291,17 +329,86 @@ figcaption { font-style: italic; font-size: 0.9em; }
 """
 
 
-def _markdown(result: StudyResult, figure_files: dict) -> str:
+def _model_line(result: StudyResult) -> str:
     p = result.parameters
-    parts = [f"# Population study: {p['group_column']} differences in bone shape", "",
-             f"sklearn-gsgw {p['version']}, {p['n_meshes']} meshes.", ""]
+    test = "PERMANOVA" if p.get("test") == "permanova" else (
+        "MANCOVA" if p.get("covariates") else "MANOVA")
+    return f"Model: {p.get('formula') or 'shape ~ ' + p['group_column']} ({test})."
+
+
+def _pairwise_tables(result: StudyResult, side: str) -> dict:
+    """Per bone of ``side``: pairs of groups × (descriptor, permutation p / Holm p)."""
+    pairs = result.pairwise
+    if pairs is None or pairs.empty:
+        return {}
+    tables = {}
+    part = pairs[pairs["side"] == side]
+    for bone in ordered_bones(part["bone"]):
+        rows = part[part["bone"] == bone]
+        index = [f"{a} vs {b} ({n1}, {n2})" for a, b, n1, n2 in
+                 zip(rows.group_1, rows.group_2, rows.n_1, rows.n_2, strict=True)]
+        wide = {}
+        for descriptor, group in rows.assign(pair=index).groupby("descriptor", sort=False):
+            label = DESCRIPTORS.get(descriptor, descriptor)
+            wide[(label, "permutation p")] = group.set_index("pair")["permutation_pvalue"]
+            wide[(label, "Holm p")] = group.set_index("pair")["holm_pvalue"]
+        table = pd.DataFrame(wide).reindex(list(dict.fromkeys(index)))
+        table.columns = pd.MultiIndex.from_tuples(table.columns, names=["descriptor", "test"])
+        tables[bone] = table.astype(np.float64)
+    return tables
+
+
+def _skipped_lines(result: StudyResult) -> list[str]:
+    skipped = result.skipped
+    if skipped is None or skipped.empty:
+        return []
+    lines = ["## Skipped meshes", "",
+             f"{len(skipped)} mesh(es) could not be read or solved and were left out "
+             "(also in skipped.csv).", "",
+             "| path | subject | bone | side | reason |", "|---|---|---|---|---|"]
+    for row in skipped.itertuples(index=False):
+        cells = [str(v).replace("|", "\\|").replace("\n", " ") for v in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def _skipped_html(result: StudyResult) -> list[str]:
+    skipped = result.skipped
+    if skipped is None or skipped.empty:
+        return []
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in skipped.columns)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in row) + "</tr>"
+                   for row in skipped.itertuples(index=False))
+    return ["<h2>Skipped meshes</h2>",
+            f"<p>{len(skipped)} mesh(es) could not be read or solved and were left out (also "
+            "in skipped.csv).</p>",
+            f'<table class="skipped"><thead><tr>{head}</tr></thead><tbody>{body}</tbody>'
+            "</table>"]
+
+
+def _title(result: StudyResult) -> str:
+    return f"Population study: {result.parameters['group_column']} differences in bone shape"
+
+
+def _summary_line(result: StudyResult) -> str:
+    p = result.parameters
+    skipped = f", {p['n_skipped']} skipped" if p.get("n_skipped") else ""
+    return f"sklearn-gsgw {p['version']}, {p['n_meshes']} meshes{skipped}."
+
+
+def _markdown(result: StudyResult, figure_files: dict) -> str:
+    parts = [f"# {_title(result)}", "", _summary_line(result), ""]
     for side in result.sides:
         table = result.tables[side]
-        parts += [f"## {SIDE_NAMES.get(side, side)}", "",
+        parts += [f"## {side_label(side)}", "", _model_line(result), "",
                   _side_caption(result, side, marker=" (†)"), "",
                   _markdown_table(table, _better_mask(table)), "",
                   _side_caption(result, side, corrected=True), "",
                   _markdown_table(result.corrected[side], None), ""]
+        for bone, pairs in _pairwise_tables(result, side).items():
+            parts += [f"### Pairwise comparisons: {bone_label(bone)} ({side_label(side)})", "",
+                      _model_line(result), "",
+                      _markdown_table(pairs, None).replace("| Bone |", "| Groups (n) |", 1), ""]
     if result.sensitivity is not None:
         parts += ["## Parameter sensitivity", "",
                   "MANOVA p of one bone over the resolution R (rows) and the number of "
@@ -314,6 +421,7 @@ def _markdown(result: StudyResult, figure_files: dict) -> str:
         for name, path in figure_files.items():
             parts += [f"![{FIGURE_CAPTIONS[name]}]({path})", "", FIGURE_CAPTIONS[name], ""]
     parts += ["## Methods", "", methods_text(result), ""]
+    parts += _skipped_lines(result)
     if result.notes:
         parts += ["## Notes", ""] + [f"- {n}" for n in result.notes] + [""]
     if result.timings:
@@ -322,17 +430,21 @@ def _markdown(result: StudyResult, figure_files: dict) -> str:
 
 
 def _html(result: StudyResult, pngs: dict) -> str:
-    p = result.parameters
-    title = f"Population study: {p['group_column']} differences in bone shape"
-    parts = [f"<h1>{html.escape(title)}</h1>",
-             f"<p>sklearn-gsgw {html.escape(p['version'])}, {p['n_meshes']} meshes.</p>"]
+    title = _title(result)
+    model = f"<p class=\"model\">{html.escape(_model_line(result))}</p>"
+    parts = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(_summary_line(result))}</p>"]
     for side in result.sides:
         table = result.tables[side]
-        parts += [f"<h2>{html.escape(SIDE_NAMES.get(side, side))}</h2>",
+        parts += [f"<h2>{html.escape(side_label(side))}</h2>", model,
                   _html_table(table, _better_mask(table),
                               _side_caption(result, side, marker=" (yellow)")),
                   _html_table(result.corrected[side], None,
                               _side_caption(result, side, corrected=True))]
+        for bone, pairs in _pairwise_tables(result, side).items():
+            heading = f"Pairwise comparisons: {bone_label(bone)} ({side_label(side)})"
+            parts += [f"<h3>{html.escape(heading)}</h3>", model,
+                      _html_table(pairs, None, f"{heading}; Holm across the pairs of one test.")
+                      .replace(">Bone</th>", ">Groups (n)</th>", 1)]
     if pngs:
         parts.append("<h2>Figures</h2>")
         for name, png in pngs.items():
@@ -341,6 +453,7 @@ def _html(result: StudyResult, pngs: dict) -> str:
                          f'src="data:image/png;base64,{data}"><figcaption>'
                          f"{html.escape(FIGURE_CAPTIONS[name])}</figcaption></figure>")
     parts += ["<h2>Methods</h2>", f'<p class="methods">{html.escape(methods_text(result))}</p>']
+    parts += _skipped_html(result)
     if result.notes:
         parts += ['<h2>Notes</h2><ul class="notes">']
         parts += [f"<li>{html.escape(n)}</li>" for n in result.notes] + ["</ul>"]
@@ -355,8 +468,43 @@ def _flat(table: pd.DataFrame) -> pd.DataFrame:
     return flat
 
 
-def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int = 100) -> dict:
+def side_file_suffix(side: str) -> str:
+    """``"right"``, ``"left"``, or ``"side_<code>"`` (file-name safe) for another side."""
+    return SIDE_FILES.get(side) or "side_" + re.sub(r"[^A-Za-z0-9_-]", "_", str(side))
+
+
+def _existing_report(out: Path) -> list[str]:
+    return [name for name in REPORT_MARKERS if (out / name).exists()]
+
+
+def _atomic_write(path: Path, payload: bytes) -> None:
+    """Write ``payload`` to a temporary name next to ``path``, then rename it into place."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        temporary.write_bytes(payload)
+        os.replace(temporary, path)
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def _stale_files(out: Path, written: dict) -> list[Path]:
+    """Report files of an earlier run in ``out`` that this run did not write."""
+    candidates = [*out.glob("*"), *out.glob("figures/*")]
+    return [path for path in candidates if path.is_file()
+            and _REPORT_FILES.fullmatch(path.relative_to(out).as_posix())
+            and path.relative_to(out).as_posix() not in written]
+
+
+def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int = 100,
+                 overwrite: bool = False) -> dict:
     """Write the report files of ``result`` into ``out_dir`` (created if needed).
+
+    Each file is written to a temporary name and renamed into place, ``report.html``
+    last; with ``overwrite=True`` the previous ``report.html`` and ``report.md`` are
+    removed first and the previous run's other report files that this run does not
+    write (e.g. a side no longer present) afterwards, so the folder never mixes two runs
+    under a complete-looking report.
 
     Parameters
     ----------
@@ -365,33 +513,48 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
     figures : bool, default=True
         Draw and embed the figures (the slowest part of writing).
     dpi : int, default=100
+    overwrite : bool, default=False
+        Replace a report already in ``out_dir``; without it such a folder is refused.
 
     Returns
     -------
     dict of str to Path
         Every file written, by short name (``"report.md"``, ``"table_right.csv"``,
         ``"figures/kernel_bank.png"``, ...).
+
+    Raises
+    ------
+    ValueError
+        If ``out_dir`` is a file, or already holds a report and ``overwrite`` is False.
     """
     from .plotting import figure_to_png
 
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: is not a folder")
+    existing = _existing_report(out) if out.exists() else []
+    if existing and not overwrite:
+        raise ValueError(f"{out}: already holds a report ({', '.join(existing)}); choose "
+                         "another folder or pass overwrite=True (gsgw study --overwrite)")
     out.mkdir(parents=True, exist_ok=True)
+    for name in ("report.html", "report.md"):  # no complete-looking report while writing
+        (out / name).unlink(missing_ok=True)
     written = {}
 
     def save(name, text=None, data=None):
         path = out / name
         path.parent.mkdir(parents=True, exist_ok=True)
-        if data is not None:
-            path.write_bytes(data)
-        else:
-            path.write_text(text, encoding="utf-8")
+        _atomic_write(path, data if data is not None else text.encode("utf-8"))
         written[name] = path
 
     save("results.csv", result.results.to_csv(index=False))
+    save("skipped.csv", result.skipped.to_csv(index=False))
     for side in result.sides:
-        suffix = SIDE_FILES.get(side, side)
+        suffix = side_file_suffix(side)
         save(f"table_{suffix}.csv", _flat(result.tables[side]).to_csv())
         save(f"corrected_{suffix}.csv", _flat(result.corrected[side]).to_csv())
+    if result.pairwise is not None and not result.pairwise.empty:
+        save("pairwise.csv", result.pairwise.to_csv(index=False))
     if result.sensitivity is not None:
         save("sensitivity.csv", result.sensitivity.to_csv())
     save("parameters.json", json.dumps(dict(result.parameters, timings=result.timings,
@@ -403,5 +566,7 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
             figure_files[name] = f"figures/{name}.png"
             save(figure_files[name], data=pngs[name])
     save("report.md", _markdown(result, figure_files))
+    for path in _stale_files(out, written):
+        path.unlink()
     save("report.html", _html(result, pngs))
     return written

@@ -1,0 +1,143 @@
+"""The per-bone-side group tests of the study: plan, PCA, GroupShapeTest, seeds."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pandas as pd
+
+from .names import bone_label, ordered_bones, ordered_sides, side_label
+from .rank_capped_pca import RankCappedPCA
+
+__all__ = ["TESTS", "model_formula", "n_components_cap", "plan_tests", "run_test"]
+
+#: ``run_study(test=...)``: the MANOVA after PCA, or PERMANOVA on the descriptor matrix.
+TESTS = ("manova", "permanova")
+
+#: Fewest subjects per group for a test.
+MIN_GROUP_SIZE = 2
+
+
+def model_formula(group_column: str, covariates=()) -> str:
+    """The model of every test, ``"shape ~ age + height + group"`` style."""
+    return "shape ~ " + " + ".join([*map(str, covariates), str(group_column)])
+
+
+def n_components_cap(n_components, n_samples, n_groups, n_features=None, n_covariates=0):
+    """PCA size allowed by the test: Wilks needs p <= n - g - c (< n); PCA needs p <= features."""
+    cap = min(n_components, n_samples - n_groups - n_covariates)
+    return int(cap if n_features is None else min(cap, n_features))
+
+
+def subject_rows(meta, side, bone) -> np.ndarray:
+    """Row positions of one bone-side, ordered by subject (so results ignore the table order)."""
+    rows = np.flatnonzero((meta["side"] == side).to_numpy() & (meta["bone"] == bone).to_numpy())
+    order = np.argsort(meta["subject"].to_numpy()[rows].astype(str), kind="stable")
+    return rows[order]
+
+
+def bone_side_seed(entropy: int, side: str, bone: str) -> int:
+    """Integer seed of one bone-side's permutations, independent of the other bone-sides."""
+    key = zlib.crc32(f"{side}/{bone}".encode())
+    return int(np.random.SeedSequence(entropy, spawn_key=(key,)).generate_state(1)[0])
+
+
+def _untestable(labels, counts, n_samples, n_covariates) -> str:
+    """Why a bone-side cannot be tested, or "" when it can."""
+    sizes = ", ".join(f"{label}: {count}" for label, count in zip(labels, counts, strict=True))
+    if len(labels) < 2:
+        return (f"not tested: one group only ({sizes or 'no subjects'}); two or more groups "
+                "are needed")
+    small = [str(label) for label, count in zip(labels, counts, strict=True)
+             if count < MIN_GROUP_SIZE]
+    if small:
+        return (f"not tested: group(s) {', '.join(small)} with fewer than {MIN_GROUP_SIZE} "
+                f"subjects (group sizes {sizes})")
+    if n_samples - len(labels) - n_covariates < 1:
+        return (f"not tested: {n_samples} subjects leave no residual degree of freedom for "
+                f"{len(labels)} groups and {n_covariates} covariate(s)")
+    return ""
+
+
+def plan_tests(meta, features, group_column, n_components, *, covariates=(), test="manova"):
+    """One task per (side, bone, descriptor); bone-sides that cannot be tested get a note.
+
+    Each task is a dict with ``side``, ``bone``, ``descriptor``, ``rows`` (positions in
+    ``meta``, by subject), ``y``, ``n_groups``, ``group_sizes``, ``n_components`` (the
+    PCA size after the n - g - c cap; 0 for PERMANOVA) and ``note`` (non-empty for an
+    untestable bone-side, whose task is not run).
+    """
+    plan = []
+    for side in ordered_sides(meta["side"]):
+        for bone in ordered_bones(meta.loc[meta["side"] == side, "bone"]):
+            rows = subject_rows(meta, side, bone)
+            y = meta[group_column].to_numpy()[rows]
+            labels, counts = np.unique(y, return_counts=True)
+            why = _untestable(labels, counts, len(rows), len(covariates))
+            sizes = ";".join(f"{a}:{c}" for a, c in zip(labels, counts, strict=True))
+            for key, X in features.items():
+                note, k = why, 0
+                if not why and test == "manova":
+                    k = n_components_cap(n_components, len(rows), len(labels), X.shape[1],
+                                         len(covariates))
+                    if k < n_components:
+                        note = (f"PCA components capped at {k} (n - g - c = "
+                                f"{len(rows) - len(labels) - len(covariates)}, "
+                                f"{X.shape[1]} features)")
+                plan.append(dict(side=side, bone=bone, descriptor=key, rows=rows, y=y,
+                                 n_groups=len(labels), group_sizes=sizes, n_components=k,
+                                 note=note, testable=not why,
+                                 where=f"{side_label(side)}, {bone_label(bone)}"))
+    return plan
+
+
+def _group_test(statistic, n_permutations, random_state, test, metric, with_covariates):
+    from ..stats import GroupShapeTest
+
+    options = dict(statistic=statistic, n_permutations=n_permutations,
+                   random_state=random_state)
+    if test != "manova" or with_covariates:  # the models of GroupShapeTest's test= API
+        options.update(test=test, metric=metric)
+    return GroupShapeTest(**options)
+
+
+def run_test(task):
+    """Run one planned test; returns a dict of its outcomes (see ``StudyResult.results``)."""
+    X, y, covariates, params = task
+    test = _group_test(params["statistic"], params["n_permutations"], params["random_state"],
+                       params["test"], params["metric"], covariates is not None)
+    outcome = dict(n_components=0, rank=None)
+    if params["test"] == "manova":
+        pca = RankCappedPCA(n_components=params["n_components"])
+        X = pca.fit_transform(X)
+        outcome.update(n_components=pca.n_components_, rank=pca.rank_)
+    if covariates is None:
+        test.fit(X, y)
+    else:
+        test.fit(X, y, covariates=covariates)
+    manova = getattr(test, "manova_", True) is not None  # PERMANOVA has no parametric p
+    outcome.update(
+        statistic=float(test.statistic_),
+        manova_p=float(test.pvalue_) if manova else np.nan,
+        permutation_p=float(test.permutation_pvalue_),
+        z=float(getattr(test, "z_", np.nan)),
+        r2=np.nan if getattr(test, "r2_", None) is None else float(test.r2_),
+        formula=getattr(test, "formula_", None),
+        pairwise=getattr(test, "pairwise_", None))
+    return outcome
+
+
+def pairwise_table(plan, outcomes) -> pd.DataFrame | None:
+    """The tests' ``pairwise_`` tables stacked, with side, bone and descriptor columns."""
+    parts = []
+    for p, outcome in zip(plan, outcomes, strict=True):
+        pairs = outcome.get("pairwise") if outcome else None
+        if pairs is not None and len(pairs):
+            parts.append(pd.DataFrame(pairs).assign(
+                side=p["side"], bone=p["bone"], descriptor=p["descriptor"]))
+    if not parts:
+        return None
+    table = pd.concat(parts, ignore_index=True)
+    first = ["side", "bone", "descriptor"]
+    return table[first + [c for c in table.columns if c not in first]]

@@ -1,0 +1,68 @@
+"""Names and orders of the study's tables: bones, wrist sides and descriptors.
+
+Any bone name and any side code may appear in a study; these tables only give the
+known ones their labels and their place. Rows are ordered with the known carpal bones
+first, in the paper's order, then every other bone alphabetically; sides are the
+right wrist, the left wrist, then any other code alphabetically.
+"""
+
+from __future__ import annotations
+
+from ..datasets import ALL_BONES, CARPAL_BONES
+
+__all__ = ["BONE_NAMES", "DEFAULT_DESCRIPTORS", "DESCRIPTORS", "SIDE_NAMES", "bone_label",
+           "ordered_bones", "ordered_sides", "side_label"]
+
+#: Bone codes of the wrist database, in the order of the paper's tables, with table labels.
+BONE_NAMES = {code: name.capitalize() for code, name in ALL_BONES.items()}
+
+#: Wrist sides in the order of the paper's tables (Table 1 right, Table 2 left).
+SIDE_NAMES = {"R": "Right wrist", "L": "Left wrist"}
+
+#: Descriptor keys accepted by ``run_study(descriptors=...)`` and their column labels.
+DESCRIPTORS = {
+    "gsgw": "GSGW",
+    "gps": "GPS",
+    "gsgw_unit_area": "GSGW (unit area)",
+    "gsgw_normalized": "GSGW (normalized weighting)",
+    "shapedna": "Shape-DNA",
+    "cshapedna": "cShape-DNA",
+    "hks": "HKS",
+    "wks": "WKS",
+    "sihks": "SIHKS",
+}
+
+DEFAULT_DESCRIPTORS = ("gsgw", "gps", "gsgw_unit_area", "gsgw_normalized")
+
+# a carpal is known by its code ("cap") or its anatomical name ("capitate")
+_CARPAL_RANK = {**{code: i for i, code in enumerate(CARPAL_BONES)},
+                **{name: i for i, name in enumerate(CARPAL_BONES.values())}}
+
+
+def bone_label(bone) -> str:
+    """Table label of a bone: ``"Capitate"`` for ``"cap"``, else the name capitalized."""
+    bone = str(bone)
+    return BONE_NAMES.get(bone, bone[:1].upper() + bone[1:])
+
+
+def side_label(side) -> str:
+    """Title of a side: ``"Right wrist"`` for ``"R"``, else ``"Side <code>"``."""
+    return SIDE_NAMES.get(str(side), f"Side {side}")
+
+
+def _bone_key(bone):
+    bone = str(bone)
+    rank = _CARPAL_RANK.get(bone.lower())
+    return (0, rank, "") if rank is not None else (1, 0, bone.lower())
+
+
+def ordered_bones(values) -> list:
+    """Distinct bones of ``values``: known carpals in the paper's order, then alphabetical."""
+    return sorted(dict.fromkeys(values), key=_bone_key)
+
+
+def ordered_sides(values) -> list:
+    """Distinct sides of ``values``: R, L, then any other code alphabetically."""
+    order = list(SIDE_NAMES)
+    return sorted(dict.fromkeys(values),
+                  key=lambda s: (order.index(s), "") if s in order else (len(order), str(s)))

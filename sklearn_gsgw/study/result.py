@@ -1,0 +1,101 @@
+"""The container of everything :func:`~sklearn_gsgw.study.run_study` computed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from ..spectrum import Spectrum
+
+__all__ = ["SKIPPED_COLUMNS", "StudyResult"]
+
+#: Columns of :attr:`StudyResult.skipped` and of the report's ``skipped.csv``.
+SKIPPED_COLUMNS = ("path", "subject", "bone", "side", "reason")
+
+
+@dataclass(frozen=True, eq=False)
+class StudyResult:
+    """Everything :func:`run_study` computed, as plain tables and arrays.
+
+    Attributes
+    ----------
+    results : DataFrame
+        One row per (side, bone, descriptor) test, with columns ``side``, ``bone``,
+        ``descriptor``, ``n_samples`` (meshes used in the test), ``n_skipped`` (meshes of
+        this bone-side left out by ``on_error="skip"``), ``n_groups``, ``group_sizes``,
+        ``n_components`` (0 without PCA), ``statistic`` (the value of the chosen
+        statistic), ``manova_p``, ``permutation_p``, ``z`` (the statistic's standardized
+        effect size against its permutation null, when the test provides it), ``r2``
+        (PERMANOVA's R^2 of the group term), the corrected p-values ``manova_p_holm``,
+        ``manova_p_fdr_bh``, ``permutation_p_holm``, ``permutation_p_fdr_bh``, and
+        ``note``. A bone-side that cannot be tested (a group with fewer than 2 subjects,
+        fewer than 2 groups) has NaN p-values and says why in ``note``.
+    tables : dict of str to DataFrame
+        Per side (``"R"``, ``"L"``, ...): bones (labels) × (descriptor label, test), test
+        in ``{"MANOVA p", "permutation p"}`` (``{"PERMANOVA p"}`` for
+        ``test="permanova"``), as in the paper's tables.
+    corrected : dict of str to DataFrame
+        Per side: the same layout with columns (descriptor, test, method),
+        method in ``{"Holm", "BH"}``. The family of one correction is the tested bones of
+        one side for one descriptor and one test.
+    meta : DataFrame
+        The input table without the ``mesh`` column, one row per mesh used, in the
+        order of the rows of ``features`` and ``spectra``.
+    features : dict of str to ndarray of shape (n_meshes, p)
+        The descriptor matrix of each descriptor, rows aligned with ``meta``.
+    feature_names : dict of str to ndarray of str
+    spectra : list of SpectrumSummary, or list of Spectrum
+        The one Laplace-Beltrami spectrum computed per mesh, kept as its ``O(k)``
+        summary (eigenvalues, area, vertex count, eigenvector moments), which every
+        descriptor but SIHKS accepts; full spectra when SIHKS is among the descriptors.
+    sensitivity : DataFrame or None
+        MANOVA p of one bone-side over resolution (rows) × number of eigenvalues
+        (columns), or None when it was not computed.
+    sensitivity_cv : dict or None
+        ``cv_results_`` of the GridSearchCV that computed ``sensitivity``.
+    parameters : dict
+        Every parameter of the run, the package version and the seed; ``"formula"`` is
+        the model of every test (e.g. ``"shape ~ age + group"``).
+    notes : list of str
+        What was adjusted or left out on the way (PCA components capped, absent sides,
+        bone-sides without enough subjects, skipped meshes).
+    timings : dict of str to float
+        Wall time in seconds of each stage.
+    example_row : int or None
+        Row of ``meta`` whose full spectrum is kept: the first mesh of the
+        sensitivity bone-side, else the first mesh.
+    example_spectrum : Spectrum or None
+        Its full spectrum (eigenvectors and mesh), for the report's figures.
+    skipped : DataFrame
+        The meshes left out under ``on_error="skip"``, columns ``path``, ``subject``,
+        ``bone``, ``side``, ``reason`` (empty when none).
+    pairwise : DataFrame or None
+        With three or more groups and a test that reports them: one row per (side, bone,
+        descriptor, pair of groups) with columns ``side``, ``bone``, ``descriptor``,
+        ``group_1``, ``group_2``, ``n_1``, ``n_2``, ``statistic``,
+        ``permutation_pvalue``, ``holm_pvalue`` (Holm across the pairs of one test).
+    """
+
+    results: pd.DataFrame
+    tables: dict
+    corrected: dict
+    meta: pd.DataFrame
+    features: dict
+    feature_names: dict
+    spectra: list
+    sensitivity: pd.DataFrame | None
+    sensitivity_cv: dict | None
+    parameters: dict
+    notes: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+    example_row: int | None = None
+    example_spectrum: Spectrum | None = None
+    skipped: pd.DataFrame = field(
+        default_factory=lambda: pd.DataFrame(columns=list(SKIPPED_COLUMNS)))
+    pairwise: pd.DataFrame | None = None
+
+    @property
+    def sides(self) -> list[str]:
+        """Sides present, in table order."""
+        return list(self.tables)

@@ -1,0 +1,135 @@
+"""The parameter-sensitivity grid: MANOVA p over resolution x number of eigenvalues."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from ..descriptors.gsgw import MixedResolutionWarning
+from .group_tests import n_components_cap
+from .rank_capped_pca import RankCappedPCA
+
+__all__ = ["DEFAULT_SENSITIVITY_N_EIGS", "DEFAULT_SENSITIVITY_RESOLUTIONS",
+           "default_sensitivity_n_eigs", "sensitivity_grid"]
+
+#: Default grid of the parameter-sensitivity heatmap (the paper's Fig. 10 axes).
+DEFAULT_SENSITIVITY_RESOLUTIONS = (5, 10, 15, 20, 25, 30)
+DEFAULT_SENSITIVITY_N_EIGS = None  # five counts ending at n_eigs: 11, 16, 21, 26, 31 for 31
+
+#: Fewest eigenvalues of a grid column: the GSGW needs lambda_2 and lambda_3 beyond 0.
+MIN_GRID_N_EIGS = 3
+
+
+def default_sensitivity_n_eigs(n_eigs: int) -> tuple[int, ...]:
+    """Five eigenvalue counts ending at ``n_eigs``, evenly spaced (11, 16, ..., 31 for 31);
+    empty when ``n_eigs < 3`` (no grid)."""
+    step = max(1, (n_eigs - 1) // 6)
+    return tuple(sorted(k for k in (n_eigs - step * i for i in range(5))
+                        if k >= MIN_GRID_N_EIGS))
+
+
+def sensitivity_grid(spectra, y, *, resolutions=DEFAULT_SENSITIVITY_RESOLUTIONS,
+                     n_eigs=DEFAULT_SENSITIVITY_N_EIGS, n_components=10, statistic="wilks",
+                     weighting="seed", n_jobs=None):
+    """MANOVA p over resolution × number of eigenvalues, by ``GridSearchCV`` on given spectra.
+
+    The pipeline ``GSGWTransformer -> PCA -> GroupShapeTest`` is evaluated on the
+    whole cohort (:class:`~sklearn_gsgw.stats.WholeDataSplit`: train = test = all
+    samples), so each grid point is exactly the study's test. The spectra are
+    truncated per grid point (``GSGWTransformer(n_eigs=k)``), so the whole grid
+    needs no eigen-solve beyond the one already done per mesh.
+
+    Parameters
+    ----------
+    spectra : list of Spectrum
+        With at least ``max(n_eigs)`` eigenpairs each.
+    y : array-like of shape (n,)
+        Group labels.
+    resolutions : sequence of int, default=(5, 10, 15, 20, 25, 30)
+    n_eigs : sequence of int or None, default=None
+        The grid axes; None means five counts ending at the spectra's eigenpair count.
+    n_components : int, default=10
+        PCA size, capped at n - g, and per grid point at the numerical rank of the
+        GSGW matrix (:class:`RankCappedPCA`; few eigenvalues give a low rank).
+    statistic : str, default="wilks"
+    weighting : {"seed", "normalized"}, default="seed"
+    n_jobs : int or None
+        ``GridSearchCV`` workers. In this process the grid runs with one BLAS thread.
+
+    Returns
+    -------
+    table : DataFrame
+        MANOVA p, index ``resolution`` (rows) × columns ``n_eigs``.
+    cv_results : dict
+        ``GridSearchCV.cv_results_`` (metrics ``manova``, -log10 p, and ``n_components``).
+    n_components : DataFrame
+        The PCA size used at each grid point, same layout as ``table``.
+    """
+    from sklearn.model_selection import GridSearchCV
+    from sklearn.pipeline import Pipeline
+    from threadpoolctl import threadpool_limits
+
+    from ..descriptors import GSGWTransformer
+    from ..stats import GroupShapeTest, WholeDataSplit, make_group_test_scorer
+
+    y = np.asarray(y)
+    available = min(s.n_eigs for s in spectra)
+    n_eigs = default_sensitivity_n_eigs(available) if n_eigs is None else tuple(n_eigs)
+    if not n_eigs:
+        raise ValueError(f"sensitivity grid needs spectra of at least {MIN_GRID_N_EIGS} "
+                         f"eigenvalues, these have {available}")
+    if max(n_eigs) > available:
+        raise ValueError(f"sensitivity grid asks for {max(n_eigs)} eigenvalues, "
+                         f"but the spectra have only {available}")
+    n_groups = len(np.unique(y))
+    k = n_components_cap(n_components, len(y), n_groups)  # RankCappedPCA caps at the rank
+    pipeline = Pipeline([
+        ("gsgw", GSGWTransformer(weighting=weighting)),
+        ("pca", RankCappedPCA(n_components=k)),
+        # the grid reads the MANOVA p only; one permutation keeps the test's cost negligible
+        ("test", GroupShapeTest(statistic=statistic, n_permutations=1, random_state=0)),
+    ])
+    search = GridSearchCV(
+        pipeline,
+        {"gsgw__resolution": list(resolutions), "gsgw__n_eigs": list(n_eigs)},
+        scoring={"manova": make_group_test_scorer(pvalue="manova"),
+                 "n_components": _pca_size},
+        cv=WholeDataSplit(),
+        refit=False,
+        n_jobs=n_jobs,
+        error_score="raise",
+    )
+    # 20 x 500 matrices: one BLAS thread beats a thread pool (0.33 s vs 0.5 s on 2 busy cores)
+    with warnings.catch_warnings(), threadpool_limits(limits=1):
+        warnings.simplefilter("ignore", MixedResolutionWarning)
+        search.fit(list(spectra), y)
+    cv = search.cv_results_
+    grid = pd.DataFrame({"resolution": cv["param_gsgw__resolution"].astype(int),
+                         "n_eigs": cv["param_gsgw__n_eigs"].astype(int),
+                         # the scorer returns -log10 p (exactly invertible for the MANOVA p)
+                         "p": 10.0 ** -cv["mean_test_manova"].astype(np.float64),
+                         "n_components": cv["mean_test_n_components"].astype(int)})
+    table = grid.pivot(index="resolution", columns="n_eigs", values="p")
+    sizes = grid.pivot(index="resolution", columns="n_eigs", values="n_components")
+    return (table.sort_index().sort_index(axis=1), dict(cv),
+            sizes.sort_index().sort_index(axis=1))
+
+
+def grid_cap_notes(sizes: pd.DataFrame, cap: int) -> list[str]:
+    """One note listing, per resolution, the grid's PCA sizes below ``cap`` (rank-limited)."""
+    capped = {}
+    for (resolution, _), size in sizes.stack().items():
+        if size < cap:
+            capped.setdefault(int(resolution), set()).add(int(size))
+    if not capped:
+        return []
+    parts = [f"R = {r}: {'/'.join(map(str, sorted(v)))}" for r, v in sorted(capped.items())]
+    return [f"sensitivity grid: PCA components capped at the GSGW's numerical rank "
+            f"({'; '.join(parts)})"]
+
+
+def _pca_size(estimator, X, y):
+    """Pseudo-score for cv_results_: the number of PCA components used at a grid point."""
+    return estimator.named_steps["pca"].n_components_

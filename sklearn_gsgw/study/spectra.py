@@ -1,0 +1,101 @@
+"""The study's spectra: one Laplace-Beltrami solve per mesh, a bad mesh failing or skipped.
+
+The study keeps the ``O(k)`` :class:`~sklearn_gsgw.spectrum.SpectrumSummary` of each
+mesh's spectrum (streamed from the workers), plus the full spectrum of one example mesh
+for the report's figures; only with SIHKS among the descriptors does it keep every
+spectrum.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+from sklearn.base import clone
+
+from .._parallel import parallel_map
+from ..spectrum import Spectrum, SpectrumSummary
+
+__all__ = ["MESH_ERRORS", "unit_area_spectrum"]
+
+#: The errors of a mesh that cannot be read or solved, which ``on_error="skip"`` records.
+MESH_ERRORS = (ValueError, OSError)
+
+
+def unit_area_spectrum(spectrum: Spectrum | SpectrumSummary) -> Spectrum | SpectrumSummary:
+    """The spectrum of the same mesh rescaled to unit total area, without a new eigen-solve.
+
+    A uniform scaling of the surface by ``s`` maps the eigenpairs and areas as
+    ``lambda -> lambda / s**2``, ``phi -> phi / s`` (to stay A-orthonormal) and
+    ``a -> a * s**2``. Unit area means ``s**2 = 1 / A`` with ``A`` the total area,
+    so ``lambda' = lambda * A``, ``phi' = phi * sqrt(A)``, ``a' = a / A``.
+
+    Parameters
+    ----------
+    spectrum : Spectrum or SpectrumSummary
+        A summary is rescaled by :meth:`SpectrumSummary.unit_area
+        <sklearn_gsgw.spectrum.SpectrumSummary.unit_area>`.
+
+    Returns
+    -------
+    Spectrum or SpectrumSummary
+        With ``total_area == 1`` (to round-off); the mesh, if present, is scaled too.
+    """
+    if isinstance(spectrum, SpectrumSummary):
+        return spectrum.unit_area()
+    area = spectrum.total_area
+    scale = 1.0 / np.sqrt(area)
+    mesh = spectrum.mesh.with_vertices(spectrum.mesh.vertices * scale) if spectrum.mesh else None
+    return Spectrum(
+        spectrum.eigenvalues * area,
+        spectrum.eigenvectors * np.sqrt(area),
+        spectrum.vertex_areas / area,
+        spectrum.name,
+        mesh,
+    )
+
+
+def spectrum_estimator(n_eigs, *, n_jobs, cache, verbose):
+    """The study's LBOSpectrum (cotangent Laplacian, Voronoi mass: the package defaults)."""
+    from ..spectrum import LBOSpectrum
+
+    return LBOSpectrum(n_eigs=n_eigs, n_jobs=n_jobs, verbose=verbose, memory=cache)
+
+
+def _spectrum_or_error(item, *, lbo, keep_all):
+    """``(spectrum or its summary, None)`` of one mesh, or ``(None, message)`` when it
+    cannot be read or solved (runs in a worker; ``lbo`` solves sequentially there)."""
+    try:
+        return lbo.map_spectra([item], None if keep_all else Spectrum.summarize)[0], None
+    except MESH_ERRORS as exc:
+        return None, f"{type(exc).__name__}: {exc}"
+
+
+def study_spectra(lbo, meshes, *, keep_all, on_error):
+    """Per mesh its summary (or whole spectrum when ``keep_all``), or its error.
+
+    Returns
+    -------
+    spectra : list, length len(meshes)
+        The summary or spectrum of each mesh; None where it failed (``on_error="skip"``).
+    errors : list of str or None, length len(meshes)
+        The message of each mesh that cannot be read or solved, else None. With
+        ``on_error="fail"`` the first such error is raised instead.
+    """
+    lbo.fit(meshes)
+    if on_error == "fail":
+        return lbo.map_spectra(meshes, None if keep_all else Spectrum.summarize), \
+            [None] * len(meshes)
+    worker = clone(lbo).set_params(n_jobs=1, verbose=0)
+    task = partial(_spectrum_or_error, lbo=worker, keep_all=keep_all)
+    outcomes = parallel_map(task, meshes, n_jobs=lbo.n_jobs, verbose=lbo.verbose,
+                            desc="LBO spectra")
+    return [s for s, _ in outcomes], [e for _, e in outcomes]
+
+
+def example_spectrum(lbo, spectra, meshes, row, *, keep_all):
+    """The full spectrum of ``meshes[row]``: kept already with ``keep_all``, else solved
+    once more (a cache hit with ``memory``)."""
+    if keep_all:
+        return spectra[row]
+    return lbo.transform([meshes[row]])[0]
