@@ -1,12 +1,14 @@
 """The ``gsgw`` command line: a thin argparse layer over :mod:`sklearn_gsgw.study`.
 
 ``gsgw demo``      the full population study on the embedded synthetic cohort;
-``gsgw study``     the same study on a folder in the wrist-database layout;
+``gsgw study``     the same study on your data: a folder in the wrist-database layout, a
+                   folder of mesh files named by ``--pattern``, or a manifest ``.csv``;
 ``gsgw describe``  mesh check report, spectrum and GSGW of one mesh file.
 
-Exit status: 0 on success, 2 for usage errors (bad options), 1 for data errors
-(unreadable files, invalid meshes, unverified eigenpairs, missing metadata or optional
-packages), each with one message on stderr and no traceback.
+Exit status: 0 on success, 2 for usage errors (bad options), 1 for the project's input
+errors (``ValueError``, ``OSError``: unreadable files, invalid meshes, missing metadata),
+each with one message on stderr and no traceback. Any other exception is a bug and shows
+its traceback.
 """
 
 from __future__ import annotations
@@ -20,9 +22,8 @@ from ._version import __version__
 __all__ = ["main"]
 
 PROG = "gsgw"
-# ValueError: bad data or options; OSError: unreadable files; RuntimeError: a mesh whose
-# eigenpairs fail verification; ImportError: an optional reader that is not installed.
-DATA_ERRORS = (ValueError, OSError, KeyError, RuntimeError, ImportError)
+# the project's input errors: ValueError for bad data or options, OSError for unreadable files
+DATA_ERRORS = (ValueError, OSError)
 
 
 def _checked_int(text: str, expected: str, accept) -> int:
@@ -56,10 +57,19 @@ def _descriptor_list(text: str) -> tuple[str, ...]:
     return keys
 
 
+def _name_list(text: str) -> tuple[str, ...]:
+    names = tuple(dict.fromkeys(k.strip() for k in text.split(",") if k.strip()))
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}")
+    return names
+
+
 def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> None:
     parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR",
                         help=f"folder for report.md, report.html, CSV files and figures "
                              f"(default: {default_out})")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace a report already in --out (refused otherwise)")
     parser.add_argument("--n-permutations", type=_positive_int, default=None, metavar="N",
                         help="label permutations per test (default: 1000)")
     parser.add_argument("--n-jobs", type=_n_jobs, default=-1, metavar="N",
@@ -98,14 +108,39 @@ def _build_parser() -> argparse.ArgumentParser:
                            "3 x 3 sensitivity grid (not the paper's setting)")
 
     study = commands.add_parser(
-        "study", help="run the study on a folder in the wrist-database layout",
-        description="Run the population study on ROOT/<subject>/{LeftIV,RightIV}/"
-                    "<subject>_<bone>_<L|R>.iv with groups from a metadata CSV.")
-    study.add_argument("root", type=Path, metavar="ROOT", help="database folder")
-    study.add_argument("--metadata", type=Path, required=True, metavar="CSV",
-                       help="CSV with a 'subject' column and the group column")
+        "study", help="run the study on your meshes (database folder, pattern or manifest)",
+        description="Run the population study on DATA, one of: a folder in the wrist-database "
+                    "layout DATA/<subject>/{LeftIV,RightIV}/<subject>_<bone>_<L|R>.iv (any "
+                    "subset of the side folders); a folder of mesh files in any supported "
+                    "format whose names match --pattern; or a manifest .csv with columns "
+                    "path, subject, bone, side and metadata columns. Groups come from "
+                    "--metadata or the manifest.")
+    study.add_argument("data", type=Path, metavar="DATA",
+                       help="database folder, pattern folder, or manifest .csv")
+    study.add_argument("--metadata", type=Path, default=None, metavar="CSV",
+                       help="CSV with a 'subject' column and the group column (optional for "
+                            "a manifest that has the group column)")
+    study.add_argument("--pattern", default=None, metavar="REGEX",
+                       help="regular expression matched in full by the file names, with "
+                            "named groups subject, bone and side, e.g. "
+                            "'(?P<subject>\\d+)_(?P<side>[LR])_(?P<bone>\\w+)_Mesh\\.vtk'")
+    study.add_argument("--sides", type=_name_list, default=None, metavar="LIST",
+                       help="sides to study, e.g. R or L,R (default: all present)")
+    study.add_argument("--bones", type=_name_list, default=None, metavar="LIST",
+                       help="bones to study, e.g. cap,lun,radius (default: all present)")
     study.add_argument("--group-column", default="sex", metavar="NAME",
-                       help="metadata column that defines the groups (default: sex)")
+                       help="metadata column that defines the groups, two or more of any "
+                            "type (default: sex)")
+    study.add_argument("--covariates", type=_name_list, default=None, metavar="LIST",
+                       help="metadata columns tested before the group, e.g. age,height "
+                            "(model shape ~ age + height + group)")
+    study.add_argument("--test", default="manova", choices=("manova", "permanova"),
+                       help="MANOVA after PCA, or PERMANOVA on the descriptors without PCA "
+                            "(default: manova)")
+    study.add_argument("--on-error", default="fail", choices=("fail", "skip"),
+                       help="a mesh that cannot be read or solved: stop with its error "
+                            "(fail), or leave it out and list it in the report and "
+                            "skipped.csv (skip) (default: fail)")
     _add_run_options(study, default_out="gsgw-study")
     study.add_argument("--descriptors", type=_descriptor_list, default=DEFAULT_DESCRIPTORS,
                        metavar="LIST",
@@ -143,11 +178,14 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def _run_and_report(table, args, **study_options) -> int:
     from .study import run_study, write_report
+    from .study.report import check_report_folder
 
+    check_report_folder(args.out, overwrite=args.overwrite)  # before the long run
     verbose = 0 if args.quiet else 1
     result = run_study(table, n_jobs=args.n_jobs, random_state=args.seed, verbose=verbose,
                        **study_options)
-    files = write_report(result, args.out, figures=not args.no_figures)
+    files = write_report(result, args.out, figures=not args.no_figures,
+                         overwrite=args.overwrite)
     if not args.quiet:
         _print_summary(result, files)
     return 0
@@ -181,14 +219,35 @@ def _demo(args) -> int:
     return _run_and_report(table, args, group_column="sex", **options)
 
 
-def _study(args) -> int:
-    from .datasets import load_wrist_database
+def _load_study_table(args):
+    """The mesh table of DATA: a manifest .csv, a --pattern folder or a database folder."""
+    from .datasets import load_manifest, load_mesh_folder, load_wrist_database, select_meshes
 
-    table = load_wrist_database(args.root, metadata=args.metadata)
+    if args.data.suffix.lower() == ".csv":
+        if args.pattern is not None:
+            raise ValueError(f"{args.data}: --pattern applies to a folder, not a manifest")
+        table = load_manifest(args.data, metadata=args.metadata)
+    elif args.pattern is not None:
+        table = load_mesh_folder(args.data, args.pattern, metadata=args.metadata)
+    else:
+        table = load_wrist_database(args.data, metadata=args.metadata)
+    table = select_meshes(table, sides=args.sides, bones=args.bones)
+    wanted = [args.group_column, *(args.covariates or ())]
+    missing = [c for c in wanted if c not in table.columns]
+    if missing:
+        source = "the manifest or --metadata" if args.metadata is None else str(args.metadata)
+        raise ValueError(f"no column(s) {missing} in {source}; the columns present are "
+                         f"{[c for c in table.columns if c not in ('mesh', 'path')]}")
+    return table
+
+
+def _study(args) -> int:
+    table = _load_study_table(args)
     return _run_and_report(
         table, args, group_column=args.group_column, descriptors=args.descriptors,
         n_eigs=args.n_eigs, resolution=args.resolution, n_components=args.n_components,
-        n_permutations=args.n_permutations or 1000, statistic=args.statistic, cache=args.cache)
+        n_permutations=args.n_permutations or 1000, statistic=args.statistic, cache=args.cache,
+        on_error=args.on_error, covariates=args.covariates, test=args.test)
 
 
 def _describe(args) -> int:
@@ -236,8 +295,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except DATA_ERRORS as exc:
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"{PROG}: error: {message}", file=sys.stderr)
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

@@ -65,9 +65,10 @@ def test_help_documents_every_option(capsys):
     expected = {
         "demo": ["--out", "--n-jobs", "--n-permutations", "--n-components", "--quick", "--seed",
                  "--no-figures", "--quiet"],
-        "study": ["ROOT", "--metadata", "--group-column", "--out", "--descriptors", "--n-eigs",
-                  "--resolution", "--n-components", "--n-permutations", "--n-jobs", "--cache",
-                  "--seed", "--statistic"],
+        "study": ["DATA", "--metadata", "--pattern", "--sides", "--bones", "--group-column",
+                  "--covariates", "--test", "--on-error", "--out", "--overwrite",
+                  "--descriptors", "--n-eigs", "--resolution", "--n-components",
+                  "--n-permutations", "--n-jobs", "--cache", "--seed", "--statistic"],
         "describe": ["MESH", "--n-eigs", "--resolution", "--repair", "--save"],
     }
     for command, options in expected.items():
@@ -89,7 +90,9 @@ def test_python_dash_m_runs_the_command_line():
 @pytest.mark.parametrize("argv", [
     [],
     ["frobnicate"],
-    ["study", "somewhere"],  # --metadata is required
+    ["study"],  # DATA is required
+    ["study", "x", "--on-error", "ignore"],
+    ["study", "x", "--test", "anova"],
     ["demo", "--n-permutations", "0"],
     ["demo", "--n-jobs", "zero"],
     ["study", "x", "--metadata", "m.csv", "--descriptors", "gsgw,nope"],
@@ -129,14 +132,47 @@ def test_unknown_group_column_and_failed_solves_exit_1(tmp_path, capsys, monkeyp
 
     import sklearn_gsgw.spectrum as spectrum_module
 
-    def unverified(*args, **kwargs):
-        raise RuntimeError("lun.iv: no eigensolver produced verified eigenpairs")
+    def unsolvable(*args, **kwargs):
+        raise ValueError("lun.iv: no eigensolver produced verified eigenpairs")
 
-    monkeypatch.setattr(spectrum_module, "solve_eigenpairs", unverified)
+    monkeypatch.setattr(spectrum_module, "solve_eigenpairs", unsolvable)
     path = tmp_path / "db" / table["subject"].iloc[0] / "LeftIV"
     code, _, err = run(["describe", next(path.iterdir())], capsys)
     assert code == 1 and err == "gsgw: error: lun.iv: no eigensolver produced verified " \
                                "eigenpairs\n"
+
+
+@pytest.mark.parametrize("error", [KeyError("x"), RuntimeError("a bug"), TypeError("a bug")])
+def test_errors_other_than_input_errors_show_their_traceback(tmp_path, capsys, monkeypatch,
+                                                               error):
+    """Only ValueError and OSError are input errors; anything else is a bug to report."""
+    import sklearn_gsgw.spectrum as spectrum_module
+
+    def broken(*args, **kwargs):
+        raise error
+
+    path = tmp_path / "sphere_cap_R.iv"
+    write_iv(path, make_sphere(102))
+    monkeypatch.setattr(spectrum_module, "solve_eigenpairs", broken)
+    with pytest.raises(type(error)):
+        main(["describe", str(path), "--n-eigs", "4"])
+    assert "gsgw: error" not in capsys.readouterr().err
+
+
+def test_a_bug_prints_a_traceback_from_the_console_script(tmp_path):
+    """End to end: the uncaught exception reaches Python, which prints the traceback."""
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT) + os.pathsep + os.environ.get("PYTHONPATH",
+                                                                                   ""))
+    code = ("import sys, sklearn_gsgw.cli as cli\n"
+            "def broken(args): raise KeyError('not an input error')\n"
+            "cli.COMMANDS['describe'] = broken\n"
+            "sys.exit(cli.main(['describe', 'x.iv']))\n")
+    completed = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 1
+    assert "Traceback (most recent call last)" in completed.stderr
+    assert "KeyError: 'not an input error'" in completed.stderr
+    assert "gsgw: error" not in completed.stderr
 
 
 # --------------------------------------------------------------------------- describe

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shutil
 import warnings
 
 import numpy as np
@@ -406,9 +407,31 @@ def test_wrist_database_missing_folders(tmp_path, database):
     for file in (database / "90002" / "LeftIV").iterdir():
         file.unlink()
     (database / "90002" / "LeftIV").rmdir()
-    with pytest.raises(ValueError, match=r"90002: missing folder LeftIV/ \(side L\)"):
+    # a side folder absent for one subject: the other subjects' left wrists are loaded and
+    # the absent folder is named once in the notes
+    table = load_wrist_database(database)
+    assert set(table.loc[table["subject"] == "90002", "side"]) == {"R"}
+    assert set(table.loc[table["subject"] != "90002", "side"]) == {"L", "R"}
+    assert table.attrs["notes"] == ["side L: 1 subject(s) have no LeftIV/ folder: 90002"]
+    assert len(load_wrist_database(database, sides=["right"])) == (table["side"] == "R").sum()
+    assert load_wrist_database(database, sides=["right"]).attrs["notes"] == []
+    # no subject has a left folder: the right wrists only, and one note; none at all: error
+    for folder in database.glob("*/LeftIV"):
+        for file in folder.iterdir():
+            file.unlink()
+        folder.rmdir()
+    right_only = load_wrist_database(database)
+    assert set(right_only["side"]) == {"R"}
+    assert right_only.attrs["notes"] == ["side L not studied: no subject has a LeftIV/ folder"]
+    with pytest.raises(ValueError, match=r"no subject folder has a side folder LeftIV/"):
+        load_wrist_database(database, sides=["L"])
+    for folder in database.glob("*/RightIV"):
+        for file in folder.iterdir():
+            file.unlink()
+        folder.rmdir()
+    with pytest.raises(ValueError, match=r"no subject folder has a side folder LeftIV/ or "
+                                         r"RightIV/; subjects: 00451, 14819, 90002"):
         load_wrist_database(database)
-    assert len(load_wrist_database(database, sides=["right"])) == 9  # only RightIV needed
 
 
 def test_wrist_database_lists_every_unparsable_name(database):
@@ -506,7 +529,7 @@ def test_wrist_database_with_the_real_brown_file(tmp_path):
     source = shared_mesh_path("14819_cap_R.iv")
     target = tmp_path / "db" / "14819" / "RightIV" / source.name
     target.parent.mkdir(parents=True)
-    target.symlink_to(source)
+    shutil.copyfile(source, target)  # a link out of the database folder is refused
     (tmp_path / "db" / "14819" / "LeftIV").mkdir()
     table = load_wrist_database(tmp_path / "db", pd.DataFrame({"id": [14819], "sex": ["M"]}))
     assert table[["subject", "side", "bone", "sex"]].values.tolist() == [["14819", "R", "cap", "M"]]

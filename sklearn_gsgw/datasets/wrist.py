@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ._files import link_problem, links_under, read_csv_file
 from .cohort import ALL_BONES, COHORT_COLUMNS, _sorted_table
 
 __all__ = ["load_mesh_folder", "load_wrist_database", "read_metadata"]
@@ -69,10 +70,15 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
     """Table of the meshes of a wrist-bone database in the Brown database layout.
 
     The layout (Moore et al. 2007; ../shared/data/README.md in the project) is one folder
-    per five-digit subject ID, each holding ``LeftIV/`` and ``RightIV/`` with Open Inventor
-    files ``<subject>_<bone>_<L|R>.iv``, e.g. ``14819/RightIV/14819_cap_R.iv``. Entries of
-    ``root`` that are not five-digit folders (a README, a metadata CSV) are ignored; inside
-    the side folders, every ``.iv`` file must follow the naming scheme.
+    per five-digit subject ID, each holding ``LeftIV/`` and/or ``RightIV/`` with Open
+    Inventor files ``<subject>_<bone>_<L|R>.iv``, e.g. ``14819/RightIV/14819_cap_R.iv``.
+    Any subset of the side folders may exist (a cohort with only the right wrist
+    scanned): the sides found are loaded, and the absent ones are named once in
+    ``table.attrs["notes"]`` (which :func:`~sklearn_gsgw.study.run_study` copies into its
+    report). Entries of ``root`` that are not five-digit folders (a README, a metadata
+    CSV) are ignored; inside the side folders, every ``.iv`` file must follow the naming
+    scheme. Symbolic links (subject folders, side folders, files) are followed only
+    inside ``root``; one that leads outside it, dangles or loops is an error naming it.
 
     Parameters
     ----------
@@ -86,7 +92,7 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
     bones : sequence of str, optional
         Keep only these bone codes (of :data:`~sklearn_gsgw.datasets.ALL_BONES`).
     sides : sequence of {"L", "R"}, optional
-        Keep only these wrists; only their side folders are then required.
+        Keep only these wrists.
 
     Returns
     -------
@@ -94,32 +100,46 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
         One row per file, sorted by (subject, side, bone) with bones in the order of
         :data:`~sklearn_gsgw.datasets.ALL_BONES`: columns ``subject`` (str), ``side``,
         ``bone``, ``mesh`` (the file path, loaded lazily by the transformers), ``path``
-        (the same absolute path), then the metadata columns.
+        (the same absolute path), then the metadata columns. ``attrs["notes"]`` lists the
+        side folders that are absent.
 
     Raises
     ------
     ValueError
-        If ``root`` or a side folder is missing, ``root`` holds no subject folder, file
-        names do not parse or disagree with their folders (all listed in one message), or
-        subjects are missing from the metadata (listed).
+        If ``root`` is missing, holds no subject folder, no subject has a (requested)
+        side folder, file names do not parse or disagree with their folders, links lead
+        outside ``root`` or loop (all listed in one message), or subjects are missing
+        from the metadata (listed).
     """
     root = _check_root(root)
     bones = _check_choice("bones", bones, set(ALL_BONES), lambda b: str(b).lower())
     sides = _check_choice("sides", sides, {"L", "R"}, _normalize_side) or {"L", "R"}
-    subjects = sorted(p.name for p in root.iterdir() if p.is_dir()
-                      and _SUBJECT_FOLDER.fullmatch(p.name))
-    if not subjects:
-        found = sorted(p.name for p in root.iterdir())
+    entries = sorted(root.iterdir())
+    refused = [f"{p.name} ({link_problem(p, root)})" for p in entries
+               if _SUBJECT_FOLDER.fullmatch(p.name) and link_problem(p, root)]
+    subjects = [p.name for p in entries if p.is_dir() and _SUBJECT_FOLDER.fullmatch(p.name)
+                and not link_problem(p, root)]
+    if not subjects and not refused:
         raise ValueError(f"{root}: no subject folders (five-digit names such as 14819) in the "
-                         f"database folder; found: {_listing(found) or 'nothing'}")
-    records, unparsed, mismatched = [], [], []
+                         f"database folder; found: {_listing(p.name for p in entries) or 'nothing'}")
+    records, unparsed, mismatched, absent = [], [], [], {side: [] for side in sorted(sides)}
     for subject in subjects:
         for side in sorted(sides):
             folder = _side_folder(root / subject, side)
+            if folder is None:
+                absent[side].append(subject)
+                continue
+            if link_problem(folder, root):
+                refused.append(f"{folder.relative_to(root).as_posix()} "
+                               f"({link_problem(folder, root)})")
+                continue
             for file in sorted(folder.iterdir()):
+                relative = file.relative_to(root).as_posix()
+                if file.suffix.lower() == ".iv" and link_problem(file, root):
+                    refused.append(f"{relative} ({link_problem(file, root)})")
+                    continue
                 if not (file.is_file() and file.suffix.lower() == ".iv"):
                     continue
-                relative = file.relative_to(root).as_posix()
                 match = _WRIST_FILE.fullmatch(file.name)
                 if match is None or match["bone"].lower() not in ALL_BONES:
                     unparsed.append(relative)
@@ -132,6 +152,13 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
                 if bones is None or bone in bones:
                     records.append({"subject": subject, "side": side, "bone": bone,
                                     "path": str(file)})
+    if refused:
+        raise ValueError(f"{root}: {len(refused)} link(s) not followed (the data must lie "
+                         f"inside the database folder): {_listing(refused)}")
+    if all(len(missing) == len(subjects) for missing in absent.values()):
+        wanted = " or ".join(f"{_SIDE_FOLDERS[s]}/" for s in sorted(sides))
+        raise ValueError(f"{root}: no subject folder has a side folder {wanted}; "
+                         f"subjects: {_listing(subjects)}")
     if unparsed:
         raise ValueError(
             f"{root}: {len(unparsed)} file name(s) do not parse as <subject>_<bone>_<L|R>.iv "
@@ -141,16 +168,31 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
                          f"{_listing(mismatched)}")
     if not records:
         raise ValueError(f"{root}: no mesh files of the requested bones and sides")
-    return _finish_table(root, pd.DataFrame.from_records(records), metadata, id_width=5)
+    table = _finish_table(root, pd.DataFrame.from_records(records), metadata, id_width=5)
+    table.attrs["notes"] = _absent_side_notes(absent, len(subjects))
+    return table
 
 
-def _side_folder(subject_folder: Path, side: str) -> Path:
-    """The LeftIV/RightIV folder of a subject (folder-name case is not significant)."""
+def _absent_side_notes(absent: dict, n_subjects: int) -> list[str]:
+    """One note per side whose folder some (or all) subjects lack."""
+    notes = []
+    for side, subjects in absent.items():
+        if len(subjects) == n_subjects:
+            notes.append(f"side {side} not studied: no subject has a {_SIDE_FOLDERS[side]}/ "
+                         "folder")
+        elif subjects:
+            notes.append(f"side {side}: {len(subjects)} subject(s) have no "
+                         f"{_SIDE_FOLDERS[side]}/ folder: {_listing(subjects)}")
+    return notes
+
+
+def _side_folder(subject_folder: Path, side: str) -> Path | None:
+    """The LeftIV/RightIV folder of a subject (folder-name case is not significant), or None."""
     wanted = _SIDE_FOLDERS[side]
-    for entry in subject_folder.iterdir():
-        if entry.is_dir() and entry.name.lower() == wanted.lower():
+    for entry in sorted(subject_folder.iterdir()):
+        if entry.name.lower() == wanted.lower() and (entry.is_dir() or entry.is_symlink()):
             return entry
-    raise ValueError(f"{subject_folder}: missing folder {wanted}/ (side {side})")
+    return None
 
 
 def _wrist_mismatch(match, subject: str, side: str) -> str:
@@ -182,7 +224,9 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
         subject IDs in the file names are digit strings of one width, metadata IDs are
         zero-padded to that width before comparing.
     glob : str, default ``"**/*"``
-        Which files under ``root`` are candidates (``Path.glob`` syntax).
+        Which files under ``root`` are candidates (``Path.glob`` syntax). A matching
+        file reached through a symbolic link that leads outside ``root``, dangles or
+        loops is an error naming it.
     strict : bool, default=False
         If True, a candidate file whose name does not match ``pattern`` raises (all are
         listed); if False such files are skipped.
@@ -211,10 +255,16 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
                          "it needs (?P<subject>...), (?P<side>...) and (?P<bone>...)")
     bones = _check_choice("bones", bones, None, lambda b: str(b).lower())
     sides = _check_choice("sides", sides, {"L", "R"}, _normalize_side)
-    records, unmatched, bad_sides = [], [], []
-    for file in sorted(p for p in root.glob(glob) if p.is_file()):
+    records, unmatched, bad_sides, refused = [], [], [], []
+    for file in sorted(p for p in root.glob(glob) if p.is_symlink() or p.is_file()):
         relative = file.relative_to(root).as_posix()
         match = regex.fullmatch(file.name)
+        problem = links_under(file, root) if match is not None else None
+        if problem:
+            refused.append(problem)
+            continue
+        if not file.is_file():
+            continue
         if match is None:
             unmatched.append(relative)
             continue
@@ -226,6 +276,9 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
         fields.update(side=side, bone=str(fields["bone"]).lower(), path=str(file))
         if (bones is None or fields["bone"] in bones) and (sides is None or side in sides):
             records.append(fields)
+    if refused:
+        raise ValueError(f"{root}: {len(refused)} link(s) not followed (the data must lie "
+                         f"inside the folder): {_listing(refused)}")
     if strict and unmatched:
         raise ValueError(f"{root}: {len(unmatched)} file name(s) do not match pattern "
                          f"{regex.pattern!r}: {_listing(unmatched)}")
@@ -267,19 +320,18 @@ def read_metadata(metadata, *, id_width: int | None = 5) -> pd.DataFrame:
     Raises
     ------
     ValueError
-        If the file is missing, no ID column exists, IDs are missing or repeated, or the
-        table has columns named like the mesh-table columns (side, bone, mesh, path).
+        If the file is missing, not UTF-8 text, empty or not a CSV table (each naming
+        the file), no ID column exists, IDs are missing or repeated, or the table has
+        columns named like the mesh-table columns (side, bone, mesh, path).
     """
     name = "metadata"
     if isinstance(metadata, pd.DataFrame):
         table = metadata.copy()
     elif isinstance(metadata, (str, os.PathLike)):
         name = os.fspath(metadata)
-        if not os.path.isfile(name):
-            raise ValueError(f"{name}: metadata file does not exist")
-        header = pd.read_csv(name, nrows=0).columns
+        header = read_csv_file(name, "metadata", nrows=0).columns
         id_column = _id_column(header, name)
-        table = pd.read_csv(name, dtype={id_column: str})
+        table = read_csv_file(name, "metadata", dtype={id_column: str})
     else:
         raise ValueError(f"metadata must be a CSV path or a pandas DataFrame, "
                          f"got {type(metadata).__name__}")

@@ -36,7 +36,7 @@ import pandas as pd
 from .names import DESCRIPTORS, bone_label, ordered_bones, side_label
 from .result import StudyResult
 
-__all__ = ["format_pvalue", "make_figures", "methods_text", "side_file_suffix", "write_report"]
+__all__ = ["check_report_folder", "format_pvalue", "make_figures", "methods_text", "side_file_suffix", "write_report"]
 
 ALPHA = 0.05
 #: Descriptors that the bold "better p" marks compare, as in the paper (GSGW against GPS).
@@ -496,6 +496,35 @@ def _stale_files(out: Path, written: dict) -> list[Path]:
             and path.relative_to(out).as_posix() not in written]
 
 
+def check_report_folder(out_dir, *, overwrite: bool = False) -> Path:
+    """``out_dir`` as a Path if a report may be written there, else a ValueError.
+
+    Parameters
+    ----------
+    out_dir : str or path
+    overwrite : bool, default=False
+        Whether a report already in the folder may be replaced.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        If ``out_dir`` is a file, or holds a report (``report.html``, ``report.md`` or
+        ``results.csv``) and ``overwrite`` is False.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: is not a folder")
+    existing = _existing_report(out) if out.exists() else []
+    if existing and not overwrite:
+        raise ValueError(f"{out}: already holds a report ({', '.join(existing)}); choose "
+                         "another folder or pass overwrite=True (gsgw --overwrite)")
+    return out
+
+
 def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int = 100,
                  overwrite: bool = False) -> dict:
     """Write the report files of ``result`` into ``out_dir`` (created if needed).
@@ -529,13 +558,7 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
     """
     from .plotting import figure_to_png
 
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"{out}: is not a folder")
-    existing = _existing_report(out) if out.exists() else []
-    if existing and not overwrite:
-        raise ValueError(f"{out}: already holds a report ({', '.join(existing)}); choose "
-                         "another folder or pass overwrite=True (gsgw study --overwrite)")
+    out = check_report_folder(out_dir, overwrite=overwrite)
     out.mkdir(parents=True, exist_ok=True)
     for name in ("report.html", "report.md"):  # no complete-looking report while writing
         (out / name).unlink(missing_ok=True)

@@ -8,6 +8,7 @@ spectrum.
 
 from __future__ import annotations
 
+import os
 from functools import partial
 
 import numpy as np
@@ -62,34 +63,60 @@ def spectrum_estimator(n_eigs, *, n_jobs, cache, verbose):
     return LBOSpectrum(n_eigs=n_eigs, n_jobs=n_jobs, verbose=verbose, memory=cache)
 
 
-def _spectrum_or_error(item, *, lbo, keep_all):
+def _item_label(item, index: int) -> str:
+    """The file of a mesh given as a path, else its position."""
+    return os.fspath(item) if isinstance(item, (str, os.PathLike)) else f"mesh {index}"
+
+
+def _named(exc: Exception, label: str) -> str:
+    """The message of ``exc`` led by ``label`` (the full path instead of a bare file name)."""
+    message = str(exc)
+    base = os.path.basename(label)
+    if message.startswith(base + ":"):
+        message = message[len(base) + 1:].lstrip()
+    elif message.startswith(label + ":"):
+        message = message[len(label) + 1:].lstrip()
+    return f"{label}: {message}"
+
+
+def _spectrum_or_error(indexed_item, *, lbo, keep_all, on_error):
     """``(spectrum or its summary, None)`` of one mesh, or ``(None, message)`` when it
-    cannot be read or solved (runs in a worker; ``lbo`` solves sequentially there)."""
+    cannot be read or solved and ``on_error="skip"``; with ``"fail"`` the error is
+    raised again, led by the mesh's full path (runs in a worker; ``lbo`` is sequential)."""
+    index, item = indexed_item
     try:
         return lbo.map_spectra([item], None if keep_all else Spectrum.summarize)[0], None
     except MESH_ERRORS as exc:
-        return None, f"{type(exc).__name__}: {exc}"
+        message = _named(exc, _item_label(item, index))
+        if on_error == "skip":
+            return None, message
+        try:
+            named = type(exc)(message)
+        except TypeError:  # an error class with a richer constructor
+            named = ValueError(message)
+        raise named from exc
 
 
 def study_spectra(lbo, meshes, *, keep_all, on_error):
     """Per mesh its summary (or whole spectrum when ``keep_all``), or its error.
 
+    Each mesh is one task of :func:`~sklearn_gsgw._parallel.parallel_map` with
+    ``lbo.n_jobs`` workers, so that one bad mesh neither stops the others
+    (``on_error="skip"``) nor hides which file it was (``"fail"``: its error is raised
+    led by the full path).
+
     Returns
     -------
     spectra : list, length len(meshes)
-        The summary or spectrum of each mesh; None where it failed (``on_error="skip"``).
-    errors : list of str or None, length len(meshes)
-        The message of each mesh that cannot be read or solved, else None. With
-        ``on_error="fail"`` the first such error is raised instead.
+        The summary or spectrum of each mesh; None where it failed.
+    errors : list of (str or None), length len(meshes)
+        The message of each mesh that cannot be read or solved, else None.
     """
     lbo.fit(meshes)
-    if on_error == "fail":
-        return lbo.map_spectra(meshes, None if keep_all else Spectrum.summarize), \
-            [None] * len(meshes)
     worker = clone(lbo).set_params(n_jobs=1, verbose=0)
-    task = partial(_spectrum_or_error, lbo=worker, keep_all=keep_all)
-    outcomes = parallel_map(task, meshes, n_jobs=lbo.n_jobs, verbose=lbo.verbose,
-                            desc="LBO spectra")
+    task = partial(_spectrum_or_error, lbo=worker, keep_all=keep_all, on_error=on_error)
+    outcomes = parallel_map(task, list(enumerate(meshes)), n_jobs=lbo.n_jobs,
+                            verbose=lbo.verbose, desc="LBO spectra")
     return [s for s, _ in outcomes], [e for _, e in outcomes]
 
 

@@ -1,0 +1,78 @@
+"""File checks shared by the loaders: CSV tables read with the file named in every error,
+and symbolic links that must not lead out of the data root."""
+
+from __future__ import annotations
+
+import errno
+import os
+from pathlib import Path
+
+import pandas as pd
+
+__all__ = ["link_problem", "read_csv_file"]
+
+
+def read_csv_file(path, what: str, **options) -> pd.DataFrame:
+    """``pandas.read_csv(path, **options)``, with every failure a ValueError naming the file.
+
+    Parameters
+    ----------
+    path : str or path
+    what : str
+        What the file is ("metadata", "manifest"), for the messages.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, not UTF-8 text, empty or not a CSV table.
+    """
+    name = os.fspath(path)
+    problem = link_problem(Path(name))
+    if problem == "symlink loop":
+        raise ValueError(f"{name}: {what} file is a symlink loop")
+    if not os.path.isfile(name):
+        raise ValueError(f"{name}: {what} file does not exist")
+    try:
+        return pd.read_csv(name, encoding="utf-8", **options)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{name}: {what} file is not UTF-8 text (byte {exc.start}: "
+                         f"{exc.reason}); save it as UTF-8 CSV") from None
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"{name}: {what} file is empty; expected a CSV table with a header "
+                         "row") from None
+    except pd.errors.ParserError as exc:
+        raise ValueError(f"{name}: {what} file is not a valid CSV table: {exc}") from None
+
+
+def link_problem(path: Path, root: Path | None = None) -> str | None:
+    """Why the symbolic link ``path`` is not followed, or None for anything else.
+
+    A link is refused when it loops, dangles, or (given ``root``) leads outside
+    ``root``: ``"symlink loop"``, ``"dangling symlink to ..."``, ``"symlink to ...,
+    outside the data root ..."``.
+    """
+    if not path.is_symlink():
+        return None
+    try:
+        target = path.resolve(strict=True)
+    except RuntimeError:  # Python < 3.13 reports a loop so
+        return "symlink loop"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "symlink loop"
+        return f"dangling symlink to {os.readlink(path)}"
+    if root is not None and not target.is_relative_to(root.resolve()):
+        return f"symlink to {target}, outside the data root {root}"
+    return None
+
+
+def links_under(path: Path, root: Path) -> str | None:
+    """The first problem of a link on the way from ``root`` down to ``path``, named."""
+    relative = path.relative_to(root)
+    current = root
+    for part in relative.parts:
+        current = current / part
+        problem = link_problem(current, root)
+        if problem:
+            return f"{current.relative_to(root).as_posix()} ({problem})"
+    return None

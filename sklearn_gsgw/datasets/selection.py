@@ -1,0 +1,55 @@
+"""Selecting the sides and bones of a mesh table, by the names present in it."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from .wrist import _listing, _normalize_side
+
+__all__ = ["select_meshes"]
+
+
+def _names(values) -> list[str]:
+    if isinstance(values, str):
+        values = values.split(",")
+    return [str(v).strip() for v in values if str(v).strip()]
+
+
+def select_meshes(table: pd.DataFrame, *, sides=None, bones=None) -> pd.DataFrame:
+    """The rows of ``table`` of the given sides and bones, with their order and ``attrs``.
+
+    Parameters
+    ----------
+    table : DataFrame
+        A mesh table with ``side`` and ``bone`` columns.
+    sides : sequence of str, comma-separated str or None
+        ``L``/``R``/``left``/``right`` (any case); None keeps every side.
+    bones : sequence of str, comma-separated str or None
+        Bone names as in the table (any case); None keeps every bone.
+
+    Returns
+    -------
+    DataFrame
+        A copy, index 0..n-1; ``attrs`` (the loader's notes) kept.
+
+    Raises
+    ------
+    ValueError
+        If a name is not present in the table (the message lists the names present), or
+        a selection is empty.
+    """
+    keep = pd.Series(True, index=table.index)
+    for column, values, normalize in (("side", sides, _normalize_side),
+                                      ("bone", bones, str.lower)):
+        if values is None:
+            continue
+        wanted = [normalize(v) for v in _names(values)]
+        present = list(dict.fromkeys(table[column].astype(str)))
+        unknown = [v for v in wanted if v not in present]
+        if unknown or not wanted:
+            raise ValueError(f"unknown {column}(s) {_listing(unknown) or repr(values)}; the "
+                             f"{column}s present are {_listing(present)}")
+        keep &= table[column].astype(str).isin(wanted)
+    selected = table[keep].reset_index(drop=True)
+    selected.attrs = dict(table.attrs)
+    return selected
