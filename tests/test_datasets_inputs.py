@@ -1,0 +1,181 @@
+"""The study loaders' input checks: manifests, selections, metadata files, symbolic links."""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from test_cli import write_iv
+
+from sklearn_gsgw.datasets import (
+    load_manifest,
+    load_mesh_folder,
+    load_wrist_database,
+    make_sphere,
+    read_metadata,
+    select_meshes,
+)
+
+MESH = make_sphere(42)
+
+
+@pytest.fixture
+def manifest(tmp_path):
+    """Four meshes in two folders, listed with relative and absolute paths."""
+    rows = []
+    for subject, group in (("7", "a"), ("8", "b")):
+        for bone in ("Radius", "ulna"):
+            path = tmp_path / "scans" / subject / f"{bone}.iv"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_iv(path, MESH)
+            listed = path if subject == "8" else path.relative_to(tmp_path)
+            rows.append(dict(Path=str(listed), Subject=subject, Bone=bone,
+                             Side="left" if bone == "ulna" else "R", group=group, age=30))
+    csv = tmp_path / "manifest.csv"
+    pd.DataFrame(rows).to_csv(csv, index=False)
+    return csv
+
+
+def test_manifest_reads_any_case_and_normalizes_sides_and_bones(manifest, tmp_path):
+    table = load_manifest(manifest)
+    assert table.columns.tolist() == ["subject", "side", "bone", "mesh", "path", "group", "age"]
+    assert table[["subject", "side", "bone"]].values.tolist() == [
+        ["7", "L", "ulna"], ["7", "R", "radius"], ["8", "L", "ulna"], ["8", "R", "radius"]]
+    assert table["path"].tolist() == [str(tmp_path / "scans" / s / f"{b}.iv") for s, b in
+                                      (("7", "ulna"), ("7", "Radius"), ("8", "ulna"),
+                                       ("8", "Radius"))]
+    assert (table["mesh"] == table["path"]).all()
+    # a metadata table joins onto the manifest's subjects
+    joined = load_manifest(manifest, metadata=pd.DataFrame({"id": [7, 8], "height": [1, 2]}))
+    assert joined["height"].tolist() == [1, 1, 2, 2]
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda t: t.drop(columns=["Bone"]), r"lacks the column\(s\) \['bone'\]"),
+    (lambda t: t.assign(Side=["R", "up", "R", "R"]), r"neither left nor right .*line 3 \('up'\)"),
+    (lambda t: t.assign(Subject=["7", None, "8", "8"]), r"without a path, subject, bone or side, "
+                                                         r"on line\(s\) 3"),
+    (lambda t: t.assign(Bone=["ulna"] * 4, Side=["R"] * 4), r"same \(subject, side, bone\): "
+                                                            r"line\(s\) 2, 3, 4, 5"),
+    (lambda t: t.assign(mesh=1), "column named 'mesh'"),
+    (lambda t: t.iloc[:0], "lists no meshes"),
+])
+def test_manifest_errors_name_the_problem_and_the_lines(manifest, edit, message):
+    edit(pd.read_csv(manifest, dtype=str)).to_csv(manifest, index=False)
+    with pytest.raises(ValueError, match=message) as info:
+        load_manifest(manifest)
+    assert str(manifest) in str(info.value)
+
+
+def test_manifest_lists_every_file_that_cannot_be_opened(manifest, tmp_path):
+    table = pd.read_csv(manifest, dtype=str)
+    table.loc[0, "Path"] = "scans/nowhere.iv"
+    loop = tmp_path / "loop.iv"
+    loop.symlink_to(loop)
+    table.loc[2, "Path"] = str(loop)
+    table.to_csv(manifest, index=False)
+    with pytest.raises(ValueError) as info:
+        load_manifest(manifest)
+    message = str(info.value)
+    assert "2 listed mesh file(s) cannot be opened" in message
+    assert f"line 2: {tmp_path / 'scans' / 'nowhere.iv'} (no such file)" in message
+    assert f"line 4: {loop} (symlink loop)" in message
+
+
+def test_select_meshes_by_names_present(manifest):
+    table = load_manifest(manifest)
+    table.attrs["notes"] = ["kept"]
+    selected = select_meshes(table, sides="right", bones=["RADIUS"])
+    assert selected[["subject", "bone"]].values.tolist() == [["7", "radius"], ["8", "radius"]]
+    assert selected.attrs["notes"] == ["kept"] and selected.index.tolist() == [0, 1]
+    assert len(table) == 4  # not modified
+    with pytest.raises(ValueError, match="unknown bone.*femur, mc3; the bones present are "
+                                         "ulna, radius"):
+        select_meshes(table, bones="femur,mc3")
+    with pytest.raises(ValueError, match="unknown side.*X; the sides present are L, R"):
+        select_meshes(table, sides=["X"])
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    (b"", "metadata file is empty"),
+    ("subject,sex\n90001,F\u00e9minin\n".encode("latin-1"), "metadata file is not UTF-8 text"),
+    (b'subject,sex\n"90001,F\n', "metadata file is not a valid CSV table"),
+])
+def test_unreadable_metadata_files_are_named(tmp_path, content, message):
+    path = tmp_path / "meta.csv"
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=re.escape(f"{path}: ") + message):
+        read_metadata(path)
+
+
+def test_metadata_file_that_is_a_symlink_loop(tmp_path):
+    path = tmp_path / "meta.csv"
+    path.symlink_to(path)
+    with pytest.raises(ValueError, match=re.escape(f"{path}: metadata file is a symlink loop")):
+        read_metadata(path)
+
+
+@pytest.fixture
+def database(tmp_path):
+    root = tmp_path / "db"
+    for subject in ("10001", "10002"):
+        folder = root / subject / "RightIV"
+        folder.mkdir(parents=True)
+        write_iv(folder / f"{subject}_lun_R.iv", MESH)
+    return root
+
+
+def test_links_out_of_the_database_folder_are_refused(database, tmp_path):
+    outside = tmp_path / "elsewhere"
+    (outside / "RightIV").mkdir(parents=True)
+    write_iv(outside / "RightIV" / "10003_lun_R.iv", MESH)
+    # a subject folder, a side folder and a file, each a link to outside the root
+    (database / "10003").symlink_to(outside)
+    (database / "10004").mkdir()
+    (database / "10004" / "RightIV").symlink_to(outside / "RightIV")
+    (database / "10001" / "RightIV" / "10001_cap_R.iv").symlink_to(
+        outside / "RightIV" / "10003_lun_R.iv")
+    with pytest.raises(ValueError) as info:
+        load_wrist_database(database)
+    message = str(info.value)
+    assert "3 link(s) not followed" in message
+    for name in ("10003 (symlink to", "10004/RightIV (symlink to",
+                 "10001/RightIV/10001_cap_R.iv (symlink to"):
+        assert name in message
+    assert f"outside the data root {database}" in message
+
+
+def test_links_inside_the_root_are_followed_and_loops_reported(database):
+    inside = database / "10002" / "RightIV" / "10002_lun_R.iv"
+    (database / "10001" / "RightIV" / "10001_cap_R.iv").symlink_to(inside)
+    table = load_wrist_database(database)
+    assert table[["subject", "bone"]].values.tolist() == [
+        ["10001", "cap"], ["10001", "lun"], ["10002", "lun"]]
+    loop = database / "10002" / "RightIV" / "10002_ham_R.iv"
+    loop.symlink_to(loop)
+    with pytest.raises(ValueError, match=r"10002/RightIV/10002_ham_R.iv \(symlink loop\)"):
+        load_wrist_database(database)
+
+
+def test_pattern_folder_refuses_links_out_of_the_root_and_loops(tmp_path):
+    root = tmp_path / "meshes"
+    root.mkdir()
+    write_iv(root / "1_lun_R.iv", MESH)
+    write_iv(tmp_path / "secret.iv", MESH)
+    pattern = r"(?P<subject>\d+)_(?P<bone>\w+)_(?P<side>[LR])\.iv"
+    assert len(load_mesh_folder(root, pattern)) == 1
+    (root / "2_lun_R.iv").symlink_to(tmp_path / "secret.iv")
+    with pytest.raises(ValueError, match=r"2_lun_R.iv \(symlink to .*secret.iv, outside the "
+                                         r"data root"):
+        load_mesh_folder(root, pattern)
+    os.unlink(root / "2_lun_R.iv")
+    (root / "3_lun_R.iv").symlink_to(root / "3_lun_R.iv")
+    with pytest.raises(ValueError, match=r"3_lun_R.iv \(symlink loop\)"):
+        load_mesh_folder(root, pattern)
+    os.unlink(root / "3_lun_R.iv")
+    (root / "4_lun_R.iv").symlink_to(root / "1_lun_R.iv")  # inside: followed
+    assert load_mesh_folder(root, pattern)["subject"].tolist() == ["1", "4"]
+    assert Path(load_mesh_folder(root, pattern)["path"].iloc[1]).name == "4_lun_R.iv"

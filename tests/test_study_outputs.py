@@ -1,0 +1,147 @@
+"""The study's output folder (refusal, --overwrite, atomic writes), any bone and side names,
+and small studies (--n-eigs 2) on the synthetic cohort."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from test_cli import write_database
+from threadpoolctl import threadpool_limits
+
+import sklearn_gsgw.study.report as report_module
+from sklearn_gsgw.cli import main
+from sklearn_gsgw.datasets import make_carpal_cohort
+from sklearn_gsgw.study import RankCappedPCA, run_study, write_report
+from sklearn_gsgw.study.names import bone_label, ordered_bones, ordered_sides, side_label
+
+FAST = dict(descriptors=("gps",), n_eigs=8, resolution=3, n_permutations=9,
+            sensitivity=None)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    with threadpool_limits(limits=1):
+        yield
+
+
+@pytest.fixture(scope="module")
+def table():
+    return make_carpal_cohort(n_female=3, n_male=3, n_vertices=102, bones=["lun", "ham"])
+
+
+@pytest.fixture(scope="module")
+def result(table):
+    return run_study(table, **FAST)
+
+
+def test_known_carpals_first_then_alphabetical():
+    assert ordered_bones(["ulna", "mc3", "lun", "femur", "cap", "capitate", "Radius"]) == [
+        "cap", "capitate", "lun", "femur", "mc3", "Radius", "ulna"]
+    assert ordered_sides(["X", "L", "B", "R"]) == ["R", "L", "B", "X"]
+    assert [bone_label(b) for b in ("cap", "uln", "ulna", "femur")] == [
+        "Capitate", "Ulna", "Ulna", "Femur"]
+    assert side_label("R") == "Right wrist" and side_label("X") == "Side X"
+
+
+def test_any_side_code_and_bone_name_gets_its_own_table(table, tmp_path):
+    renamed = table.assign(side=table["side"].map({"L": "left-ish", "R": "R"}),
+                           bone=table["bone"].map({"lun": "lun", "ham": "tibia"}))
+    result = run_study(renamed, **FAST)
+    assert result.sides == ["R", "left-ish"]
+    assert list(result.tables["left-ish"].index) == ["Lunate", "Tibia"]
+    files = write_report(result, tmp_path / "out", figures=True)
+    assert {"table_right.csv", "table_side_left-ish.csv", "figures/gsgw_codes.png"} <= set(files)
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "## Side left-ish" in text and "| Tibia |" in text
+
+
+def test_a_folder_with_a_report_is_refused_unless_overwrite(result, table, tmp_path):
+    out = tmp_path / "out"
+    write_report(result, out, figures=False)
+    before = (out / "report.html").read_bytes()
+    with pytest.raises(ValueError, match=r"already holds a report \(report.html, report.md, "
+                                         r"results.csv\)"):
+        write_report(result, out, figures=False)
+    assert (out / "report.html").read_bytes() == before
+    # overwrite: a right-only run replaces the report and removes the left tables it no
+    # longer writes; other files in the folder are left alone
+    (out / "my-notes.txt").write_text("mine")
+    right = run_study(table[table["side"] == "R"], **FAST)
+    files = write_report(right, out, figures=False, overwrite=True)
+    assert not (out / "table_left.csv").exists() and (out / "table_right.csv").is_file()
+    assert (out / "my-notes.txt").read_text() == "mine"
+    assert set(p.name for p in out.iterdir()) == {p.name for p in files.values()} | {
+        "my-notes.txt"}
+    with pytest.raises(ValueError, match="is not a folder"):
+        write_report(result, out / "my-notes.txt")
+
+
+def test_an_interrupted_write_leaves_no_complete_looking_report(result, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    write_report(result, out, figures=False)
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report_module, "_html", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(result, out, figures=False, overwrite=True)
+    assert not (out / "report.html").exists()  # the old one is gone, no new one yet
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+
+    def broken_write(self, data):  # a disk that fills up during the write
+        with open(self, "wb") as handle:
+            handle.write(data[:10])
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.undo()
+    monkeypatch.setattr(report_module.Path, "write_bytes", broken_write)
+    with pytest.raises(OSError, match="No space left"):
+        write_report(result, tmp_path / "full", figures=False)
+    assert list((tmp_path / "full").iterdir()) == []  # no half-written file under any name
+
+
+def test_cli_refuses_an_existing_report_before_running(table, tmp_path, capsys, monkeypatch):
+    database = tmp_path / "db"
+    metadata = write_database(database, table)
+    out = tmp_path / "out"
+    argv = ["study", str(database), "--metadata", str(metadata), "--out", str(out),
+            "--descriptors", "gps", "--n-eigs", "8", "--n-permutations", "9", "--n-jobs", "1",
+            "--no-figures", "--quiet"]
+    assert main(argv) == 0
+    import sklearn_gsgw.study as study_module
+
+    monkeypatch.setattr(study_module, "run_study", None)  # would fail if it were reached
+    assert main(argv) == 1
+    assert "already holds a report" in capsys.readouterr().err
+    monkeypatch.undo()
+    assert main([*argv, "--overwrite"]) == 0
+
+
+def test_two_eigenvalues_run_without_a_grid(tmp_path, capsys):
+    table = make_carpal_cohort(n_female=5, n_male=5, n_vertices=102, bones=["ham"])
+    database = tmp_path / "db"
+    metadata = write_database(database, table)
+    code = main(["study", str(database), "--metadata", str(metadata), "--out",
+                 str(tmp_path / "out"), "--n-eigs", "2", "--resolution", "3",
+                 "--n-permutations", "9", "--n-jobs", "1", "--no-figures", "--quiet"])
+    assert code == 0, capsys.readouterr().err
+    results = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert results["manova_p"].between(0, 1).all()
+    assert "sensitivity grid skipped: it needs at least 3 eigenvalues (n_eigs = 2)" in (
+        tmp_path / "out" / "report.md").read_text()
+    assert not (tmp_path / "out" / "sensitivity.csv").exists()
+
+
+def test_rank_capped_pca_is_keyword_only_and_clones():
+    with pytest.raises(TypeError):
+        RankCappedPCA(3)
+    pca = RankCappedPCA(n_components=3, whiten=False)
+    assert clone(pca).get_params() == pca.get_params()
+    X = np.random.default_rng(0).standard_normal((8, 5))
+    fitted = pickle.loads(pickle.dumps(pca.fit(X)))
+    np.testing.assert_array_equal(fitted.transform(X), pca.transform(X))
