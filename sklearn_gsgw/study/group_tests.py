@@ -24,9 +24,17 @@ def model_formula(group_column: str, covariates=()) -> str:
     return "shape ~ " + " + ".join([*map(str, covariates), str(group_column)])
 
 
-def n_components_cap(n_components, n_samples, n_groups, n_features=None, n_covariates=0):
-    """PCA size allowed by the test: Wilks needs p <= n - g - c (< n); PCA needs p <= features."""
+def n_components_cap(n_components, n_samples, n_groups, n_features=None, n_covariates=0,
+                     group_counts=None):
+    """PCA size allowed by the test: Wilks needs p <= n - g - c (< n); PCA needs p <= features.
+
+    With three or more groups the pairwise tests (two groups each) need
+    ``p <= n_i + n_j - 2 - c`` too, for the smallest pair of ``group_counts``.
+    """
     cap = min(n_components, n_samples - n_groups - n_covariates)
+    if group_counts is not None and len(group_counts) >= 3:
+        smallest = np.sort(np.asarray(group_counts))[:2].sum()
+        cap = min(cap, int(smallest) - 2 - n_covariates)
     return int(cap if n_features is None else min(cap, n_features))
 
 
@@ -57,6 +65,10 @@ def _untestable(labels, counts, n_samples, n_covariates) -> str:
     if n_samples - len(labels) - n_covariates < 1:
         return (f"not tested: {n_samples} subjects leave no residual degree of freedom for "
                 f"{len(labels)} groups and {n_covariates} covariate(s)")
+    pair = int(np.sort(counts)[:2].sum())
+    if len(labels) >= 3 and pair - 2 - n_covariates < 1:
+        return (f"not tested: the smallest pair of groups ({pair} subjects) leaves its "
+                f"pairwise test no residual degree of freedom with {n_covariates} covariate(s)")
     return ""
 
 
@@ -80,10 +92,12 @@ def plan_tests(meta, features, group_column, n_components, *, covariates=(), tes
                 note, k = why, 0
                 if not why and test == "manova":
                     k = n_components_cap(n_components, len(rows), len(labels), X.shape[1],
-                                         len(covariates))
+                                         len(covariates), counts)
                     if k < n_components:
+                        pair = (f", smallest pair of groups {np.sort(counts)[:2].sum()}"
+                                if len(labels) >= 3 else "")
                         note = (f"PCA components capped at {k} (n - g - c = "
-                                f"{len(rows) - len(labels) - len(covariates)}, "
+                                f"{len(rows) - len(labels) - len(covariates)}{pair}, "
                                 f"{X.shape[1]} features)")
                 plan.append(dict(side=side, bone=bone, descriptor=key, rows=rows, y=y,
                                  n_groups=len(labels), group_sizes=sizes, n_components=k,
@@ -123,7 +137,6 @@ def run_test(task):
         permutation_p=float(test.permutation_pvalue_),
         z=float(getattr(test, "z_", np.nan)),
         r2=np.nan if getattr(test, "r2_", None) is None else float(test.r2_),
-        formula=getattr(test, "formula_", None),
         pairwise=getattr(test, "pairwise_", None))
     return outcome
 

@@ -414,7 +414,7 @@ def _record(plan_item, outcome, formula, n_skipped) -> dict:
     record.update(
         n_components=outcome["n_components"], statistic=outcome["statistic"],
         manova_p=outcome["manova_p"], permutation_p=outcome["permutation_p"],
-        z=outcome["z"], r2=outcome["r2"], formula=outcome["formula"] or formula,
+        z=outcome["z"], r2=outcome["r2"],
         note=join_notes(p["note"], f"PCA components capped at {outcome['n_components']}: "
                                    f"the descriptor matrix has numerical rank {rank}"
                         if capped else ""))
