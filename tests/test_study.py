@@ -85,9 +85,12 @@ def test_result_tables_have_the_papers_layout(small_result):
     row = r.results.query("side == 'L' and bone == 'ham' and descriptor == 'gps'").iloc[0]
     assert r.tables["L"].loc["Hamate", ("GPS", "MANOVA p")] == row["manova_p"]
     assert r.tables["L"].loc["Hamate", ("GPS", "permutation p")] == row["permutation_p"]
-    # a permutation p is (1 + k) / (1 + B)
-    k = r.results["permutation_p"] * 100 - 1
-    np.testing.assert_allclose(k, np.round(k), atol=1e-9)
+    # a permutation p is (1 + k) / (1 + B) over B = 99 random relabelings, or k / 70 when the
+    # C(8, 4) = 70 distinct relabelings of two groups of 4 are enumerated (an exact test)
+    p = r.results["permutation_p"].to_numpy()
+    monte_carlo, exact = p * 100 - 1, p * 70
+    assert (np.isclose(monte_carlo, np.round(monte_carlo), atol=1e-9).all()
+            or np.isclose(exact, np.round(exact), atol=1e-9).all())
     assert len(r.results) == 2 * 3 * 4
     # 8 subjects in 2 groups: PCA capped at n - g = 6, with a note
     assert (r.results["n_components"] == 6).all()
