@@ -179,3 +179,15 @@ def test_pattern_folder_refuses_links_out_of_the_root_and_loops(tmp_path):
     (root / "4_lun_R.iv").symlink_to(root / "1_lun_R.iv")  # inside: followed
     assert load_mesh_folder(root, pattern)["subject"].tolist() == ["1", "4"]
     assert Path(load_mesh_folder(root, pattern)["path"].iloc[1]).name == "4_lun_R.iv"
+
+
+def test_pattern_folder_names_the_mesh_files_it_does_not_load(tmp_path):
+    root = tmp_path / "meshes"
+    root.mkdir()
+    write_iv(root / "1_lun_R.iv", MESH)
+    write_iv(root / "2-lun-R.iv", MESH)  # a typo in the name: not silently dropped
+    (root / "README.txt").write_text("not a mesh")
+    table = load_mesh_folder(root, r"(?P<subject>\d+)_(?P<bone>\w+)_(?P<side>[LR])\.iv")
+    assert table["subject"].tolist() == ["1"]
+    assert table.attrs["notes"] == [
+        f"1 mesh file(s) under {root} do not match the pattern and were not loaded: 2-lun-R.iv"]

@@ -145,3 +145,39 @@ def test_rank_capped_pca_is_keyword_only_and_clones():
     X = np.random.default_rng(0).standard_normal((8, 5))
     fitted = pickle.loads(pickle.dumps(pca.fit(X)))
     np.testing.assert_array_equal(fitted.transform(X), pca.transform(X))
+
+
+def test_a_bad_in_memory_mesh_is_skipped_or_named_by_its_row(table):
+    bad = table.copy()
+    mesh = bad.loc[2, "mesh"]
+    vertices = mesh.vertices.copy()
+    vertices[0, 0] = np.nan
+    bad.at[2, "mesh"] = (vertices, mesh.faces)
+    with pytest.raises(ValueError, match=r"^row 2: 1 vertex with NaN or inf coordinates"):
+        run_study(bad, **FAST)
+    result = run_study(bad, on_error="skip", **FAST)
+    assert result.skipped.to_dict("records") == [dict(
+        path="row 2", subject=bad.loc[2, "subject"], bone=bad.loc[2, "bone"],
+        side=bad.loc[2, "side"], reason=result.skipped.loc[0, "reason"])]
+    assert result.skipped.loc[0, "reason"].startswith("row 2: 1 vertex with NaN")
+    assert len(result.meta) == len(bad) - 1 and result.parameters["n_skipped"] == 1
+    hit = (result.results["side"] == bad.loc[2, "side"]) & (
+        result.results["bone"] == bad.loc[2, "bone"])
+    assert (result.results.loc[hit, "n_skipped"] == 1).all()
+    assert (result.results.loc[hit, "n_samples"] == 5).all()
+    assert any("1 mesh(es) could not be read or solved" in note for note in result.notes)
+    with pytest.raises(ValueError, match="on_error must be one of"):
+        run_study(table, on_error="ignore", **FAST)
+
+
+def test_covariate_columns_are_checked_before_any_solve(table):
+    with pytest.raises(ValueError, match=r"missing the column\(s\) \['height'\]"):
+        run_study(table, covariates=["height"], **FAST)
+    with pytest.raises(ValueError, match="cannot also be a covariate"):
+        run_study(table, covariates="sex", **FAST)
+    gaps = table.assign(age=table["age"].where(table["subject"] != table["subject"].iloc[0]))
+    with pytest.raises(ValueError, match=rf"covariate 'age' is missing for 1 subject\(s\): "
+                                         rf"{table['subject'].iloc[0]}"):
+        run_study(gaps, covariates=["age"], **FAST)
+    with pytest.raises(ValueError, match="test must be one of"):
+        run_study(table, test="anova", **FAST)

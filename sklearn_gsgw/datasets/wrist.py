@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..io import SUPPORTED_FORMATS
 from ._files import link_problem, links_under, read_csv_file
 from .cohort import ALL_BONES, COHORT_COLUMNS, _sorted_table
 
@@ -28,6 +29,7 @@ _WRIST_FILE = re.compile(r"(?P<subject>\d{5})_(?P<bone>[A-Za-z0-9]+)_(?P<side>[L
                          re.IGNORECASE)
 _SIDE_WORDS = {"l": "L", "left": "L", "r": "R", "right": "R"}
 _MAX_LISTED = 20
+_MESH_SUFFIXES = tuple(SUPPORTED_FORMATS)
 
 
 def _listing(items) -> str:
@@ -229,7 +231,8 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
         loops is an error naming it.
     strict : bool, default=False
         If True, a candidate file whose name does not match ``pattern`` raises (all are
-        listed); if False such files are skipped.
+        listed); if False such files are skipped, and those with a mesh-file suffix are
+        named in ``table.attrs["notes"]`` (which ``run_study`` copies into its report).
     bones, sides : sequence of str, optional
         Keep only these bones / wrists.
 
@@ -289,6 +292,7 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
         raise ValueError(f"{root}: no file matching {glob!r} has a name matching pattern "
                          f"{regex.pattern!r} (with the requested bones and sides)")
     table = pd.DataFrame.from_records(records)
+    ignored = [name for name in unmatched if name.lower().endswith(_MESH_SUFFIXES)]
     keys = [c for c in table.columns if c != "path"]
     duplicated = table[table.duplicated(keys, keep=False)]
     if len(duplicated):
@@ -297,7 +301,11 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
                          f"{', ...' if len(keys) > 3 else ''}) row: {_listing(names)}")
     widths = {len(s) for s in table["subject"]}
     width = widths.pop() if len(widths) == 1 and table["subject"].str.isdigit().all() else None
-    return _finish_table(root, table, metadata, id_width=width)
+    table = _finish_table(root, table, metadata, id_width=width)
+    table.attrs["notes"] = [] if not ignored else [
+        f"{len(ignored)} mesh file(s) under {root} do not match the pattern and were not "
+        f"loaded: {_listing(ignored)}"]
+    return table
 
 
 def read_metadata(metadata, *, id_width: int | None = 5) -> pd.DataFrame:

@@ -65,17 +65,17 @@ def spectrum_estimator(n_eigs, *, n_jobs, cache, verbose):
 
 def _item_label(item, index: int) -> str:
     """The file of a mesh given as a path, else its position."""
-    return os.fspath(item) if isinstance(item, (str, os.PathLike)) else f"mesh {index}"
+    return os.fspath(item) if isinstance(item, (str, os.PathLike)) else f"row {index}"
 
 
 def _named(exc: Exception, label: str) -> str:
     """The message of ``exc`` led by ``label`` (the full path instead of a bare file name)."""
     message = str(exc)
-    base = os.path.basename(label)
-    if message.startswith(base + ":"):
-        message = message[len(base) + 1:].lstrip()
-    elif message.startswith(label + ":"):
-        message = message[len(label) + 1:].lstrip()
+    # the solve saw a one-item list: its own name for an unnamed mesh is "X[0]"
+    for prefix in (label, os.path.basename(label), "X[0]"):
+        if message.startswith(prefix + ":"):
+            message = message[len(prefix) + 1:].lstrip()
+            break
     return f"{label}: {message}"
 
 
