@@ -87,8 +87,7 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    from .study import DESCRIPTORS
-    from .study import DEFAULT_DESCRIPTORS
+    from .study import DEFAULT_DESCRIPTORS, DESCRIPTORS
 
     parser = argparse.ArgumentParser(
         prog=PROG,

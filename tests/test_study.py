@@ -330,7 +330,8 @@ def test_groups_too_small_get_a_row_with_a_note_instead_of_pvalues(small_table):
         assert result.tables[side].loc["Lunate"].isna().all()
         assert result.tables[side].loc["Hamate"].notna().all()
     lunate = result.results.query("bone == 'lun'")
-    assert len(lunate) == 2 and lunate[["manova_p", "permutation_p", "manova_p_holm"]].isna().all().all()
+    assert len(lunate) == 2
+    assert lunate[["manova_p", "permutation_p", "manova_p_holm"]].isna().all().all()
     assert lunate["n_samples"].tolist() == [5, 5] and lunate["group_sizes"].eq("F:4;M:1").all()
     assert all("fewer than 2 subjects" in note and "M: 1" in note for note in lunate["note"])
     assert any("Right wrist, Lunate: not tested" in note for note in result.notes)

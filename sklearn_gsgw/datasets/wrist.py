@@ -122,8 +122,9 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
     subjects = [p.name for p in entries if p.is_dir() and _SUBJECT_FOLDER.fullmatch(p.name)
                 and not link_problem(p, root)]
     if not subjects and not refused:
+        found = _listing(p.name for p in entries) or "nothing"
         raise ValueError(f"{root}: no subject folders (five-digit names such as 14819) in the "
-                         f"database folder; found: {_listing(p.name for p in entries) or 'nothing'}")
+                         f"database folder; found: {found}")
     records, unparsed, mismatched, absent = [], [], [], {side: [] for side in sorted(sides)}
     for subject in subjects:
         for side in sorted(sides):

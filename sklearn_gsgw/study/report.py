@@ -36,7 +36,8 @@ import pandas as pd
 from .names import DESCRIPTORS, bone_label, ordered_bones, side_label
 from .result import StudyResult
 
-__all__ = ["check_report_folder", "format_pvalue", "make_figures", "methods_text", "side_file_suffix", "write_report"]
+__all__ = ["check_report_folder", "format_pvalue", "make_figures", "methods_text",
+           "side_file_suffix", "write_report"]
 
 ALPHA = 0.05
 #: Descriptors that the bold "better p" marks compare, as in the paper (GSGW against GPS).
@@ -148,8 +149,8 @@ def _side_caption(result: StudyResult, side: str, corrected: bool = False,
                 f"across the bones of this side, per descriptor and test).")
     how = ("PERMANOVA (permutation test)" if result.parameters.get("test") == "permanova"
            else "MANOVA and permutation test")
-    return (f"{name}: comparison of the bones between {group} groups by {how}. Bold: the better (smaller) p of GSGW and GPS; highlighted{marker}: "
-            f"p > {ALPHA}.")
+    return (f"{name}: comparison of the bones between {group} groups by {how}. Bold: the "
+            f"better (smaller) p of GSGW and GPS; highlighted{marker}: p > {ALPHA}.")
 
 
 # --------------------------------------------------------------------------- methods

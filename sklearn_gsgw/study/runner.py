@@ -307,8 +307,9 @@ def run_study(
                                     on_error=on_error)
     skipped = _skipped_table(table, errors)
     if len(skipped) == len(table):
+        reasons = [f"{p} ({r})" for p, r in zip(skipped.path, skipped.reason, strict=True)]
         raise ValueError(f"none of the {len(table)} meshes could be read or solved: "
-                         f"{_listing(f'{p} ({r})' for p, r in zip(skipped.path, skipped.reason, strict=True))}")
+                         f"{_listing(reasons)}")
     used = [i for i, error in enumerate(errors) if error is None]
     n_skipped = skipped.groupby(["side", "bone"]).size().to_dict()
     notes.extend(_skipped_notes(skipped))
