@@ -3,8 +3,8 @@
 The cohort is built from the real CT meshes of ../shared/data/meshes: each subject's bone
 is the real surface under a subject-specific anisotropic scaling (a larger scaling along x
 in the "injured" group), written as Open Inventor files in the Brown layout (right wrist
-only), as binary legacy VTK files named like 3D Slicer's output, and listed in a manifest
-CSV. Every mesh is solved once for the whole module: the spectra cache is keyed by mesh
+only), as binary legacy VTK files named like 3D Slicer's output, and listed (both formats
+mixed) in a manifest CSV. Every mesh is solved once for the whole module: the spectra cache is keyed by mesh
 content, which the three forms share.
 """
 
@@ -70,7 +70,10 @@ def cohort(tmp_path_factory):
             name = f"{subject}_R_{bone.capitalize()}_Mesh.vtk"
             (vtk / subject).mkdir(parents=True, exist_ok=True)
             write_vtk_legacy(vtk / subject / name, vertices, mesh.faces)
-            listed.append(dict(path=f"slicer/{subject}/{name}", subject=subject, bone=bone,
+            # the manifest mixes formats: even subjects' .iv files, odd subjects' .vtk files
+            listed.append(dict(path=f"brown/{subject}/RightIV/{subject}_{CODES[bone]}_R.iv"
+                               if int(subject) % 2 == 0 else f"slicer/{subject}/{name}",
+                               subject=subject, bone=bone,
                                side="right", group=GROUPS[subject],
                                group3=THREE_GROUPS[subject],
                                injured=GROUPS[subject] == "injured",
@@ -158,7 +161,8 @@ def test_load_manifest_resolves_relative_paths(cohort):
     assert table.columns[:5].tolist() == ["subject", "side", "bone", "mesh", "path"]
     assert len(table) == 18 and set(table["side"]) == {"R"}
     assert all(Path(p).is_absolute() and Path(p).is_file() for p in table["path"])
-    assert table.loc[0, "path"].startswith(str(cohort["vtk"]))
+    assert table.loc[0, "path"].startswith(str(cohort["vtk"]))  # subject 10001: .vtk
+    assert table.loc[3, "path"].startswith(str(cohort["brown"]))  # subject 10002: .iv
     assert table["injured"].dtype == bool and table["subject"].tolist()[:3] == ["10001"] * 3
 
 
@@ -167,7 +171,7 @@ def test_load_manifest_resolves_relative_paths(cohort):
 
 @pytest.fixture(scope="module")
 def truncated_manifest(cohort):
-    """The manifest with one file cut in half (binary VTK: a truncated POINTS block)."""
+    """The manifest with one file (an Open Inventor text file) cut in half."""
     manifest = pd.read_csv(cohort["manifest"], dtype={"subject": str})
     source = cohort["root"] / manifest.loc[4, "path"]
     cut = cohort["root"] / "cut" / source.name
