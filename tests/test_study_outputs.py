@@ -181,3 +181,11 @@ def test_covariate_columns_are_checked_before_any_solve(table):
         run_study(gaps, covariates=["age"], **FAST)
     with pytest.raises(ValueError, match="test must be one of"):
         run_study(table, test="anova", **FAST)
+
+
+def test_a_subject_with_two_meshes_of_one_bone_side_is_an_error(table):
+    twice = pd.concat([table, table.iloc[[0]].assign(visit=2)], ignore_index=True)
+    first = table.iloc[0]
+    with pytest.raises(ValueError, match=rf"1 \(subject/side/bone\) have several rows: "
+                                         rf"{first['subject']}/{first['side']}/{first['bone']}"):
+        run_study(twice, **FAST)

@@ -73,6 +73,13 @@ def _validate_table(table, group_column, covariates):
         raise ValueError(f"table is missing the column(s) {missing}; it has {list(table.columns)}")
     if len(table) == 0:
         raise ValueError("table has no rows")
+    repeated = table[table.duplicated(["subject", "side", "bone"], keep=False)]
+    if len(repeated):
+        keys = [f"{r.subject}/{r.side}/{r.bone}" for r in
+                repeated.drop_duplicates(["subject", "side", "bone"]).itertuples()]
+        raise ValueError(f"each subject needs one mesh per side and bone, but {len(keys)} "
+                         f"(subject/side/bone) have several rows: {_listing(keys)}; select "
+                         "one (e.g. one visit) first")
     if group_column in covariates:
         raise ValueError(f"the group column {group_column!r} cannot also be a covariate")
     for column, what in [(group_column, "group column"), *((c, "covariate") for c in covariates)]:
@@ -271,8 +278,9 @@ def run_study(
     Raises
     ------
     ValueError
-        For a bad parameter, a table without a required column, subjects without a
-        group (or covariate) value (listed), a bad mesh under ``on_error="fail"``, every
+        For a bad parameter, a table without a required column, a subject with several
+        meshes of one side and bone, subjects without a group (or covariate) value
+        (listed), a bad mesh under ``on_error="fail"``, every
         mesh failing under ``"skip"``, or no testable bone-side at all.
     """
     started = time.perf_counter()
