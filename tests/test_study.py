@@ -176,6 +176,9 @@ def test_the_study_keeps_summaries_and_one_full_example(small_table, small_resul
 
 
 def test_the_study_and_its_grid_solve_each_mesh_once(small_table, monkeypatch):
+    cache = getattr(spectrum_module, "spectrum_cache", None)  # an in-process spectrum cache
+    if cache is not None:  # off, so that the module's earlier studies do not hide solves
+        monkeypatch.setattr(cache, "max_bytes", 0)
     counter = SolveCounter(monkeypatch)
     result = run_study(small_table, **SMALL_RUN)
     # each mesh once, streamed to its summary, and the example mesh once more in full
