@@ -33,8 +33,8 @@ from sklearn.pipeline import Pipeline
 from sklearn_gsgw.datasets import make_carpal_cohort
 from sklearn_gsgw.descriptors import GSGWTransformer
 from sklearn_gsgw.spectrum import LBOSpectrum
-from sklearn_gsgw.stats import GroupShapeTest, WholeDataSplit, group_test_scoring
-from sklearn_gsgw.study import RankCappedPCA, sensitivity_grid
+from sklearn_gsgw.stats import GroupShapeTest, RankCappedPCA, WholeDataSplit, group_test_scoring
+from sklearn_gsgw.study import sensitivity_grid
 
 table = make_carpal_cohort(n_female=6, n_male=6, bones=["ham"])
 table = table[table["side"] == "R"].reset_index(drop=True)
@@ -48,7 +48,7 @@ print(f"{len(spectra)} right hamates, {spectra[0].n_eigs} eigenpairs each")
 #
 # With :math:`n = 12` shapes in :math:`g = 2` groups the MANOVA needs at most
 # :math:`n - g = 10` components; five leave Wilks' F enough residual degrees of freedom.
-# :class:`~sklearn_gsgw.study.RankCappedPCA` also drops components beyond the numerical
+# :class:`~sklearn_gsgw.stats.RankCappedPCA` also drops components beyond the numerical
 # rank of the GSGW matrix (at :math:`R = 5` its 20 features span only 8 dimensions) and
 # whitens the scores.
 

@@ -20,14 +20,13 @@ import sklearn_gsgw.spectrum as spectrum_module
 from sklearn_gsgw.datasets import make_carpal_cohort, make_sphere
 from sklearn_gsgw.descriptors import GSGWTransformer
 from sklearn_gsgw.spectrum import LBOSpectrum
+from sklearn_gsgw.stats import RankCappedPCA
 from sklearn_gsgw.study import (
     BONE_NAMES,
     DESCRIPTORS,
-    RankCappedPCA,
     make_figures,
     run_study,
     sensitivity_grid,
-    unit_area_spectrum,
     write_report,
 )
 
@@ -167,7 +166,7 @@ def test_the_study_keeps_summaries_and_one_full_example(small_table, small_resul
     assert isinstance(example, spectrum_module.Spectrum) and example.mesh is not None
     np.testing.assert_allclose(example.eigenvalues, r.spectra[row].eigenvalues, rtol=1e-12)
     # the unit-area column, computed from the summaries, is that of the rescaled spectrum
-    expected = GSGWTransformer(resolution=15).fit_transform([unit_area_spectrum(example)])
+    expected = GSGWTransformer(resolution=15).fit_transform([example.unit_area()])
     np.testing.assert_allclose(r.features["gsgw_unit_area"][row], expected[0], rtol=1e-10)
     with_sihks = run_study(small_table, **{**SMALL_RUN, "descriptors": ("gsgw", "sihks"),
                                            "sensitivity": None})
@@ -210,10 +209,10 @@ def test_sensitivity_grid_equals_the_direct_test(small_result):
     assert r.sensitivity.loc[10, 21] == pytest.approx(direct, rel=1e-9)
 
 
-def test_unit_area_spectrum_equals_a_solve_on_the_rescaled_mesh():
+def test_unit_area_spectrum_equals_a_solve_on_the_rescaled_mesh_and_removes_size():
     mesh = make_sphere(402, radius=3.0)
     spectrum = LBOSpectrum(n_eigs=12).fit_transform([mesh])[0]
-    unit = unit_area_spectrum(spectrum)
+    unit = spectrum.unit_area()
     scaled = mesh.with_vertices(mesh.vertices / np.sqrt(spectrum.total_area))
     solved = LBOSpectrum(n_eigs=12).fit_transform([scaled])[0]
     assert unit.total_area == pytest.approx(1.0, rel=1e-12)
@@ -224,7 +223,7 @@ def test_unit_area_spectrum_equals_a_solve_on_the_rescaled_mesh():
     # size is gone: the unit-area GSGW of a sphere does not depend on its radius
     small = LBOSpectrum(n_eigs=12).fit_transform([make_sphere(402, radius=0.5)])[0]
     gsgw = GSGWTransformer(resolution=5)
-    np.testing.assert_allclose(gsgw.fit_transform([unit_area_spectrum(small)]),
+    np.testing.assert_allclose(gsgw.fit_transform([small.unit_area()]),
                                gsgw.fit_transform([unit]), rtol=1e-8)
     assert spectrum.eigenvalues.flags.writeable is False  # input untouched, still read-only
 

@@ -16,8 +16,8 @@ from threadpoolctl import threadpool_limits
 
 from sklearn_gsgw.cli import main
 from sklearn_gsgw.datasets import make_carpal_cohort
-from sklearn_gsgw.stats import GroupShapeTest
-from sklearn_gsgw.study import RankCappedPCA, run_study, write_report
+from sklearn_gsgw.stats import GroupShapeTest, RankCappedPCA
+from sklearn_gsgw.study import run_study, write_report
 from sklearn_gsgw.study.group_tests import bone_side_seed
 
 FAST = dict(descriptors=("gsgw", "gps"), n_eigs=11, resolution=4, n_permutations=49,

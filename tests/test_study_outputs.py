@@ -15,7 +15,8 @@ from threadpoolctl import threadpool_limits
 import sklearn_gsgw.study.report as report_module
 from sklearn_gsgw.cli import main
 from sklearn_gsgw.datasets import make_carpal_cohort
-from sklearn_gsgw.study import RankCappedPCA, run_study, write_report
+from sklearn_gsgw.stats import RankCappedPCA
+from sklearn_gsgw.study import run_study, write_report
 from sklearn_gsgw.study.names import bone_label, ordered_bones, ordered_sides, side_label
 
 FAST = dict(descriptors=("gps",), n_eigs=8, resolution=3, n_permutations=9,

@@ -4,8 +4,8 @@ The cohort is built from the real CT meshes of ../shared/data/meshes: each subje
 is the real surface under a subject-specific anisotropic scaling (a larger scaling along x
 in the "injured" group), written as Open Inventor files in the Brown layout (right wrist
 only), as binary legacy VTK files named like 3D Slicer's output, and listed (both formats
-mixed) in a manifest CSV. Every mesh is solved once for the whole module: the spectra cache is keyed by mesh
-content, which the three forms share.
+mixed) in a manifest CSV. Every mesh is solved once for the whole module: the spectra
+cache is keyed by mesh content, which the three forms share.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ scikit-learn ``Pipeline`` whose :meth:`~GroupShapeTest.score` is ``-log10 p``, s
 
 Modules: ``design`` (group codes, covariate encoding, model bases), ``manova``,
 ``permanova``, ``permutation`` (drawing and enumerating relabelings in chunks, p-values),
-``group_test`` (the estimator), ``multiple_testing``, ``scoring``. The maths is in
+``group_test`` (the estimator), ``multiple_testing``, ``scoring``, ``rank_capped_pca``
+(the whitened PCA capped at the numerical rank that the study puts before a MANOVA). The maths is in
 ``docs/stats.md``.
 """
 
@@ -20,10 +21,12 @@ from .manova import permuted_statistics
 from .multiple_testing import correct_pvalues
 from .permutation import TIE_RTOL as TIE_RTOL
 from .permutation import draw_permutations
+from .rank_capped_pca import RankCappedPCA
 from .scoring import WholeDataSplit, group_test_scoring, make_group_test_scorer
 
 __all__ = [
     "GroupShapeTest",
+    "RankCappedPCA",
     "WholeDataSplit",
     "correct_pvalues",
     "draw_permutations",

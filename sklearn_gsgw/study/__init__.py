@@ -5,29 +5,26 @@
   per-bone-side tests in :mod:`.group_tests`, tables and corrections in :mod:`.tables`);
 - :func:`write_report` -- Markdown, CSV, PNG figures and a self-contained HTML page;
 - :func:`sensitivity_grid` -- MANOVA p over resolution x number of eigenvalues (GridSearchCV);
-- :class:`RankCappedPCA` -- the whitened, rank-capped PCA before each MANOVA;
+- the whitened, rank-capped PCA before each MANOVA is
+  :class:`sklearn_gsgw.stats.RankCappedPCA`;
 - :mod:`sklearn_gsgw.study.plotting` -- the figures, on plain matplotlib Figures.
 """
 
 from .names import BONE_NAMES, DEFAULT_DESCRIPTORS, DESCRIPTORS, SIDE_NAMES
-from .rank_capped_pca import RankCappedPCA
 from .report import make_figures, methods_text, write_report
 from .result import StudyResult
 from .runner import run_study
 from .sensitivity import sensitivity_grid
-from .spectra import unit_area_spectrum
 
 __all__ = [
     "BONE_NAMES",
     "DEFAULT_DESCRIPTORS",
     "DESCRIPTORS",
-    "RankCappedPCA",
     "SIDE_NAMES",
     "StudyResult",
     "make_figures",
     "methods_text",
     "run_study",
     "sensitivity_grid",
-    "unit_area_spectrum",
     "write_report",
 ]

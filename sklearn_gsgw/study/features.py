@@ -8,7 +8,6 @@ import numpy as np
 
 from ..descriptors.gsgw import MixedResolutionWarning
 from .names import DESCRIPTORS
-from .spectra import unit_area_spectrum
 
 __all__ = ["check_descriptors", "descriptor_estimator", "descriptor_matrices"]
 
@@ -51,7 +50,7 @@ def descriptor_matrices(spectra, descriptors, resolution, n_eigs, *, mesh_names=
     for key in descriptors:
         inputs = spectra
         if key == "gsgw_unit_area":
-            unit = unit if unit is not None else [unit_area_spectrum(s) for s in spectra]
+            unit = unit if unit is not None else [s.unit_area() for s in spectra]
             inputs = unit
         estimator = descriptor_estimator(key, resolution, n_eigs)
         with warnings.catch_warnings():

@@ -7,8 +7,8 @@ import zlib
 import numpy as np
 import pandas as pd
 
+from ..stats.rank_capped_pca import RankCappedPCA
 from .names import bone_label, ordered_bones, ordered_sides, side_label
-from .rank_capped_pca import RankCappedPCA
 
 __all__ = ["TESTS", "model_formula", "n_components_cap", "plan_tests", "run_test"]
 

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 
 from ..descriptors.gsgw import MixedResolutionWarning
+from ..stats.rank_capped_pca import RankCappedPCA
 from .group_tests import n_components_cap
-from .rank_capped_pca import RankCappedPCA
 
 __all__ = ["DEFAULT_SENSITIVITY_N_EIGS", "DEFAULT_SENSITIVITY_RESOLUTIONS",
            "default_sensitivity_n_eigs", "sensitivity_grid"]

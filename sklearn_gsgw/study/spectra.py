@@ -11,49 +11,15 @@ from __future__ import annotations
 import os
 from functools import partial
 
-import numpy as np
 from sklearn.base import clone
 
 from .._parallel import parallel_map
-from ..spectrum import Spectrum, SpectrumSummary
+from ..spectrum import Spectrum
 
-__all__ = ["MESH_ERRORS", "unit_area_spectrum"]
+__all__ = ["MESH_ERRORS"]
 
 #: The errors of a mesh that cannot be read or solved, which ``on_error="skip"`` records.
 MESH_ERRORS = (ValueError, OSError)
-
-
-def unit_area_spectrum(spectrum: Spectrum | SpectrumSummary) -> Spectrum | SpectrumSummary:
-    """The spectrum of the same mesh rescaled to unit total area, without a new eigen-solve.
-
-    A uniform scaling of the surface by ``s`` maps the eigenpairs and areas as
-    ``lambda -> lambda / s**2``, ``phi -> phi / s`` (to stay A-orthonormal) and
-    ``a -> a * s**2``. Unit area means ``s**2 = 1 / A`` with ``A`` the total area,
-    so ``lambda' = lambda * A``, ``phi' = phi * sqrt(A)``, ``a' = a / A``.
-
-    Parameters
-    ----------
-    spectrum : Spectrum or SpectrumSummary
-        A summary is rescaled by :meth:`SpectrumSummary.unit_area
-        <sklearn_gsgw.spectrum.SpectrumSummary.unit_area>`.
-
-    Returns
-    -------
-    Spectrum or SpectrumSummary
-        With ``total_area == 1`` (to round-off); the mesh, if present, is scaled too.
-    """
-    if isinstance(spectrum, SpectrumSummary):
-        return spectrum.unit_area()
-    area = spectrum.total_area
-    scale = 1.0 / np.sqrt(area)
-    mesh = spectrum.mesh.with_vertices(spectrum.mesh.vertices * scale) if spectrum.mesh else None
-    return Spectrum(
-        spectrum.eigenvalues * area,
-        spectrum.eigenvectors * np.sqrt(area),
-        spectrum.vertex_areas / area,
-        spectrum.name,
-        mesh,
-    )
 
 
 def spectrum_estimator(n_eigs, *, n_jobs, cache, verbose):

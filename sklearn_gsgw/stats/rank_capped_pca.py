@@ -1,4 +1,4 @@
-"""Whitened PCA capped at the numerical rank, the study's reduction before a MANOVA."""
+"""Whitened PCA capped at the numerical rank: the reduction before a MANOVA (used by the study)."""
 
 from __future__ import annotations
 
