@@ -26,7 +26,7 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from ._cache import cached, mesh_digest
 from ._parallel import parallel_map
 from .mesh import TriMesh, enclosed_volume
-from .solvers import SOLVERS, _small_pages, solve_eigenpairs
+from .solvers import SOLVERS, solve_eigenpairs
 
 __all__ = [
     "Spectrum",
@@ -370,8 +370,7 @@ def _eigenpairs(digest, vertices, faces, n_eigs, mass, laplacian, normalize_area
     factor applied to the vertices (1.0 without area normalization).
     """
     mesh = TriMesh(vertices, faces, name)
-    with _small_pages():
-        W, a = laplace_beltrami_operators(mesh, mass=mass, laplacian=laplacian)
+    W, a = laplace_beltrami_operators(mesh, mass=mass, laplacian=laplacian)
     scale = 1.0
     if normalize_area:
         # cotangent weights are scale-invariant, areas scale with scale**2
@@ -400,12 +399,11 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None):
     from .mesh import check_mesh
 
     index, item = indexed_item
-    with _small_pages():  # the whole per-mesh job allocates large arrays once each
-        mesh = as_mesh(item, name=f"X[{index}]")
-        mesh, _ = check_mesh(mesh, on_invalid=params["on_invalid"])
-        spectrum = _spectrum_of_mesh(mesh, params, memory,
-                                     name=f"X[{index}]" if mesh.name == "mesh" else mesh.name)
-        return spectrum if func is None else func(spectrum)
+    mesh = as_mesh(item, name=f"X[{index}]")
+    mesh, _ = check_mesh(mesh, on_invalid=params["on_invalid"])
+    spectrum = _spectrum_of_mesh(mesh, params, memory,
+                                 name=f"X[{index}]" if mesh.name == "mesh" else mesh.name)
+    return spectrum if func is None else func(spectrum)
 
 
 class LBOSpectrum(TransformerMixin, BaseEstimator):

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg as sla
-import scipy.sparse as sp
 
 from sklearn_gsgw import solvers
 from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.mesh import TriMesh
+from sklearn_gsgw.solvers import arpack, backends, dispatch, krylov, shift_invert
 from sklearn_gsgw.spectrum import laplace_beltrami_operators
 
 
@@ -34,8 +34,7 @@ def dense_reference(bumpy_operators):
 
 
 def _factor(backend, W, a):
-    K = (W - solvers._shift(a) * sp.diags(a)).tocsr()
-    return solvers._BACKENDS[backend](K)
+    return backends.factorize(backend, shift_invert.shifted_stiffness(W, a))
 
 
 @pytest.mark.parametrize("backend", ["cholespy", "superlu"])
@@ -45,7 +44,7 @@ def test_each_backend_and_method_matches_dense_reference(bumpy_operators, dense_
     W, a = bumpy_operators
     k = 20
     factor = _factor(backend, W, a)
-    values, vectors, residuals = solvers._run(method, W, a, k, factor, {})
+    values, vectors, residuals = dispatch.run_method(method, W, a, k, factor, {})
     order = np.argsort(values)
     values, vectors = values[order], vectors[:, order]
     if residuals is not None:  # block Krylov hands over the residuals it stopped on
@@ -118,8 +117,9 @@ def test_blockwise_checks_match_naive_formulas(bumpy_operators):
     rng = np.random.default_rng(3)
     vectors = rng.standard_normal((W.shape[0], 40))
     values = np.abs(rng.standard_normal(40))
+    area = a.sum()  # residuals in the surface's own unit 1 / area: scale-invariant
     naive = (np.linalg.norm(W @ vectors - (a[:, None] * vectors) * values, axis=0)
-             / np.linalg.norm(a[:, None] * vectors, axis=0) / (1.0 + values))
+             / np.linalg.norm(a[:, None] * vectors, axis=0) / (1.0 / area + values))
     np.testing.assert_allclose(solvers.residual_norms(W, a, values, vectors), naive, rtol=1e-12)
     gram = vectors.T @ np.diag(a) @ vectors
     assert solvers.a_orthonormality_error(a, vectors) == pytest.approx(
@@ -178,7 +178,7 @@ def test_fallback_after_a_failed_first_method(bumpy_operators, monkeypatch):
         values, vectors = np.sort(rng.random(k)), rng.standard_normal((W.shape[0], k))
         return values, vectors, solvers.residual_norms(W, a, values, vectors)
 
-    monkeypatch.setattr(solvers, "block_krylov_eigenpairs", garbage)
+    monkeypatch.setattr(krylov, "block_krylov_eigenpairs", garbage)
     result = solvers.solve_eigenpairs(W, a, 12, solver="cholespy")
     assert calls == ["block"]
     assert result.method == "cholespy+arpack"
@@ -191,7 +191,7 @@ def test_fallback_after_an_exception(bumpy_operators, monkeypatch):
     def diverges(*args, **kwargs):
         raise RuntimeError("did not converge")
 
-    monkeypatch.setattr(solvers, "block_krylov_eigenpairs", diverges)
+    monkeypatch.setattr(krylov, "block_krylov_eigenpairs", diverges)
     result = solvers.solve_eigenpairs(W, a, 12, solver="superlu")
     assert result.method == "superlu+arpack"
 
@@ -205,8 +205,8 @@ def test_all_methods_failing_raises_naming_the_mesh(bumpy_operators, monkeypatch
             return values, vectors, solvers.residual_norms(W, a, values, vectors)
         return values, vectors
 
-    monkeypatch.setattr(solvers, "block_krylov_eigenpairs", garbage)
-    monkeypatch.setattr(solvers, "arpack_eigenpairs", garbage)
+    monkeypatch.setattr(krylov, "block_krylov_eigenpairs", garbage)
+    monkeypatch.setattr(arpack, "arpack_eigenpairs", garbage)
     with pytest.raises(RuntimeError, match=r"^X\[7\]: no eigensolver produced verified"):
         solvers.solve_eigenpairs(W, a, 5, name="X[7]")
 
@@ -217,7 +217,7 @@ def test_without_cholespy(bumpy_operators, monkeypatch):
     def missing():
         raise ImportError("pip install cholespy")
 
-    monkeypatch.setattr(solvers, "_cholespy", missing)
+    monkeypatch.setattr(backends, "_cholespy", missing)
     assert solvers.available_backends() == ("superlu",)
     assert solvers.solve_eigenpairs(W, a, 5, solver="auto").method == "superlu+block"
     with pytest.raises(ImportError, match="pip install cholespy"):
@@ -235,8 +235,8 @@ def test_cholespy_import_error_has_install_hint(monkeypatch):
         return real_import(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", no_cholespy)
-    with pytest.raises(ImportError, match=r"sklearn-gsgw\[fast\]"):
-        solvers._cholespy()
+    with pytest.raises(ImportError, match=r"pip install cholespy.*solver='superlu'"):
+        backends._cholespy()
 
 
 def test_bad_arguments(bumpy_operators):
@@ -266,23 +266,25 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
     W, a = bumpy_operators
     n, block = W.shape[0], 6
     factor = _factor("cholespy", W, a)
-    apply_c = solvers._ShiftInvertOperator(factor, a)
+    apply_c = shift_invert.ShiftInvertOperator(factor, a)
     sqrt_a = np.sqrt(a)
     constant = sqrt_a / np.linalg.norm(sqrt_a)
     Qt, H = np.zeros((6 * block, n)), np.zeros((6 * block, 6 * block))
-    start = solvers._start_vectors(n, block).T.copy()
-    solvers._orthonormal_rows(solvers._deflate(start, constant), out=Qt[:block])
+    start = shift_invert.start_vectors(n, block).T.copy()
+    krylov._orthonormal_rows(krylov._deflate(start, constant), out=Qt[:block])
     previous, done, filled = 0, 0, block
     for _ in range(4):
-        previous, (done, filled) = done, solvers._expand(Qt, H, previous, done, filled,
+        previous, (done, filled) = done, krylov._expand(Qt, H, previous, done, filled,
                                                          apply_c, constant)
     mu, S = sla.eigh(H[:done, :done])
     mu, S = mu[::-1][:10], S[:, ::-1][:, :10]
     coupling = H[done:filled, :done] @ S
-    predicted = solvers._predicted_residuals(W, a, Qt[done:filled], coupling, mu, 1.0)
-    values = solvers._shift(a) + 1.0 / mu
+    predicted = krylov._predicted_residuals(W, a, Qt[done:filled], coupling, mu, 1.0)
+    values = shift_invert.shift(a) + 1.0 / mu
     phi = (S.T @ Qt[:done]).T / sqrt_a[:, None]
-    exact = np.linalg.norm(W @ phi - (a[:, None] * phi) * values, axis=0) / (1.0 + values)
+    area = a.sum()
+    exact = (np.linalg.norm(W @ phi - (a[:, None] * phi) * values, axis=0) * area
+             / (1.0 + values * area))
     assert exact.max() > 1e-6  # an unconverged basis: the prediction is not trivially ~0
     np.testing.assert_allclose(predicted, exact, rtol=1e-6)
 
@@ -290,19 +292,4 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
 @pytest.mark.parametrize("ratio, skipped", [(0.5, 0), (1e3, 0), (5e3, 1), (1e4, 2),
                                             (1e12, 3), (np.nan, 0)])
 def test_blocks_to_skip(ratio, skipped):
-    assert solvers._blocks_to_skip(ratio) == skipped
-
-
-def test_solve_turns_off_numpys_huge_page_advice_and_restores_it(bumpy_operators, monkeypatch):
-    multiarray = np._core.multiarray
-    real = multiarray._set_madvise_hugepage
-    calls = []
-    monkeypatch.setattr(multiarray, "_set_madvise_hugepage",
-                        lambda flag: calls.append(flag) or real(flag))
-    previous = real(True)
-    try:
-        solvers.solve_eigenpairs(*bumpy_operators, 8)
-        assert calls == [False, True]  # off for the solve, then back to what it was
-        assert real(True) is True
-    finally:
-        real(previous)
+    assert krylov._blocks_to_skip(ratio) == skipped

@@ -1,0 +1,168 @@
+"""The dispatcher: verified eigenpairs of ``W phi = lambda A phi``, trying one method after another.
+
+The pencil is solved at unit area, ``W phi' = lambda' (A / |A|) phi'`` with ``|A| = sum_j a_j``,
+and mapped back, ``lambda = lambda' / |A|`` and ``phi = phi' / sqrt(|A|)``. The cotangent
+stiffness ``W`` does not change when a mesh is scaled, so the iteration, its shift, its stopping
+rule and the verification see the same numbers for a mesh in nanometres as for the same mesh
+in metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import arpack, krylov
+from .backends import backend_order, factorize
+from .shift_invert import shifted_stiffness
+from .verification import RESIDUAL_TOL, rayleigh_ritz, sign_flips, verify_eigenpairs
+
+__all__ = ["EigenResult", "solve_eigenpairs", "DENSE_MAX_VERTICES"]
+
+#: Meshes this small (or with ``k`` this close to ``n``) are solved densely.
+DENSE_MAX_VERTICES = 400
+
+
+@dataclass(frozen=True)
+class EigenResult:
+    """Verified eigenpairs and how they were obtained.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray of shape (k,)
+    eigenvectors : ndarray of shape (m, k)
+    residuals : ndarray of shape (k,)
+        Scale-invariant relative residuals, :func:`~sklearn_gsgw.solvers.residual_norms`.
+    orthonormality_error : float
+        ``max |Phi^T A Phi - I|``.
+    method : str
+        E.g. ``"cholespy+block"``, ``"superlu+arpack"`` or ``"dense"``.
+    """
+
+    eigenvalues: np.ndarray
+    eigenvectors: np.ndarray
+    residuals: np.ndarray
+    orthonormality_error: float
+    method: str
+
+
+def attempts(solver: str, k: int):
+    """(backend, method, options) in the order they are tried."""
+    backends = backend_order(solver)
+    first = backends[0]
+    yield first, "block", {}
+    yield first, "arpack", {}
+    for backend in backends:
+        yield backend, "arpack", {"ncv": min(4 * k + 20, 10 * k)}
+
+
+def run_method(method, W, a, k, factor, options):
+    """``(eigenvalues, eigenvectors, residuals or None)`` of one eigen-iteration."""
+    if method == "block":
+        return krylov.block_krylov_eigenpairs(W, a, k, factor, return_residuals=True, **options)
+    if method == "arpack":
+        return (*arpack.arpack_eigenpairs(W, a, k, factor, **options), None)
+    raise ValueError(f"unknown eigen-iteration {method!r}")
+
+
+def _finish(W, a, values, vectors, residuals=None):
+    """Sort ascending, re-orthonormalize if needed, verify."""
+    order = np.argsort(values, kind="stable")
+    if np.any(order != np.arange(order.shape[0])):  # a reordering copies the (m, k) vectors
+        values, vectors = values[order], vectors[:, order]
+        if residuals is not None:
+            residuals = residuals[order]
+    residuals, orthonormality, ok = verify_eigenpairs(W, a, values, vectors, residuals)
+    if not ok and np.all(np.isfinite(vectors)) and residuals.max() <= RESIDUAL_TOL * 1e-2:
+        values, vectors = rayleigh_ritz(W, a, vectors)
+        residuals, orthonormality, ok = verify_eigenpairs(W, a, values, vectors)
+    return values, vectors, residuals, orthonormality, ok
+
+
+def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") -> EigenResult:
+    """The ``k`` smallest verified eigenpairs of ``W phi = lambda A phi``.
+
+    The pencil is solved at unit area (``A / |A|``, ``|A| = sum_j a_j``) and mapped back, so
+    that scaling the mesh by ``s`` gives eigenvalues scaled by exactly ``1 / s**2`` (up to
+    round-off) and the same verification verdict.
+
+    Parameters
+    ----------
+    W : sparse matrix of shape (m, m)
+        Symmetric positive semi-definite stiffness matrix.
+    a : ndarray of shape (m,)
+        Positive diagonal of the mass matrix.
+    k : int
+        Number of eigenpairs, ``1 <= k <= m``.
+    solver : {"auto", "cholespy", "superlu"}
+        Factorization backend tried first; the others serve as fallbacks.
+    name : str
+        Mesh name for error messages.
+
+    Returns
+    -------
+    EigenResult
+        Eigenvalues ascending (round-off negatives clipped to 0), A-orthonormal
+        eigenvectors with a deterministic sign (:func:`~sklearn_gsgw.solvers.fix_signs`),
+        residuals of :func:`~sklearn_gsgw.solvers.residual_norms` (all ``<= 1e-6``).
+
+    Raises
+    ------
+    ValueError
+        If ``k`` is out of range or the mass matrix is not positive.
+    RuntimeError
+        If no method produces pairs that pass
+        :func:`~sklearn_gsgw.solvers.verify_eigenpairs`.
+    """
+    W = sp.csr_matrix(W, dtype=np.float64)
+    a = np.asarray(a, dtype=np.float64)
+    n = W.shape[0]
+    if not 1 <= k <= n:
+        raise ValueError(f"{name}: n_eigs={k} must be between 1 and the {n} mesh vertices")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"{name}: the mass matrix has {int(np.sum(~(a > 0)))} non-positive "
+                         "vertex areas (isolated or degenerate vertices)")
+    area = float(a.sum())
+    values, vectors, residuals, orthonormality, method = _solve_unit_area(
+        W, a / area, k, solver, name)
+    vectors *= sign_flips(vectors) / np.sqrt(area)  # in place: the solver's own array
+    vectors.flags.writeable = False  # owned and frozen: Spectrum takes it without a copy
+    return EigenResult(np.clip(values / area, 0.0, None), vectors, residuals, orthonormality,
+                       method)
+
+
+def _solve_unit_area(W, a, k, solver, name):
+    """``(values, vectors, residuals, orthonormality, method)`` of the pencil with ``sum(a) = 1``."""
+    failures = []
+    if W.shape[0] <= DENSE_MAX_VERTICES or k >= W.shape[0] - 1:
+        values, vectors = arpack.dense_eigenpairs(W, a, k)
+        values, vectors, residuals, orthonormality, ok = _finish(W, a, values, vectors)
+        if not ok:
+            raise RuntimeError(f"{name}: dense eigenpairs failed verification: max residual "
+                               f"{np.nanmax(residuals):.2e}, A-orthonormality "
+                               f"{orthonormality:.2e}")
+        return values, np.ascontiguousarray(vectors), residuals, orthonormality, "dense"
+    K = shifted_stiffness(W, a)
+    factors = {}
+    for backend, method, options in attempts(solver, k):
+        try:
+            if backend not in factors:
+                factors[backend] = factorize(backend, K)
+            values, vectors, residuals = run_method(method, W, a, k, factors[backend], options)
+        except (RuntimeError, ValueError, np.linalg.LinAlgError, spla.ArpackError) as exc:
+            failures.append(f"{backend}+{method}: {type(exc).__name__}: {exc}")
+            continue
+        values, vectors, residuals, orthonormality, ok = _finish(W, a, values, vectors,
+                                                                 residuals)
+        if ok:
+            return values, vectors, residuals, orthonormality, f"{backend}+{method}"
+        failures.append(
+            f"{backend}+{method}: max residual {np.nanmax(residuals):.2e}, "
+            f"A-orthonormality error {orthonormality:.2e}"
+        )
+    raise RuntimeError(
+        f"{name}: no eigensolver produced verified eigenpairs ({'; '.join(failures)})"
+    )

@@ -1,0 +1,212 @@
+"""The thick-restart block Krylov iteration on the shift-and-invert operator (the default method)."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+from .shift_invert import ShiftInvertOperator, shift, start_vectors
+from .verification import residual_norms
+
+__all__ = ["block_krylov_eigenpairs"]
+
+#: Relative overlap with the basis above which a block is re-orthogonalized.
+_REORTHOGONALIZE = 1e-12
+
+
+def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, max_restarts=200,
+                            return_residuals=False):
+    """Thick-restart block Krylov (block Lanczos with full reorthogonalization) on ``C``.
+
+    The constant function is an exact eigenvector (``W 1 = 0``, ``lambda_1 =
+    0``), so it is *deflated*: ``psi_1 = A^{1/2} 1 / sqrt(area)`` is returned as
+    the first pair and the iteration runs in its orthogonal complement. This
+    removes the huge ``mu_1 = -1/sigma`` from the Krylov space, whose round-off
+    would otherwise pollute the small eigenvalues.
+
+    The basis ``Q`` grows by blocks, ``P_{i+1} R_i = C P_i - Q Q^T C P_i`` (two
+    passes of block Gram-Schmidt, then a Cholesky QR), so that
+    ``C Q_j = Q_j H_j + P R E^T`` with ``H_j = Q_j^T C Q_j`` read off the
+    orthogonalization coefficients; ``C`` is applied to ``block`` vectors at once
+    (one multi-right-hand-side solve). After each block, Rayleigh-Ritz on ``H_j`` gives Ritz pairs
+    ``(mu_i, Q_j s_i)`` whose residuals in ``C`` are ``||R E^T s_i||`` at no
+    cost; once these are small, the original-pencil residuals
+    (:func:`residual_norms`) are computed and the iteration stops when all are
+    ``<= tol``. When the basis holds ``basis`` vectors it restarts from the best
+    ``k - 1 + block`` Ritz vectors and the pending block (Krylov-Schur). A random
+    start block of ``block`` vectors captures degenerate eigenspaces of
+    multiplicity up to ``block``, where single-vector Lanczos relies on round-off.
+    The basis is stored as the rows of a C-contiguous ``(basis + block, n)``
+    array ``Q^T``: the projections ``Q^T Y`` and updates ``Y - Q c`` are then
+    products of row-major matrices, the fastest layout for BLAS here.
+
+    Returns ``(eigenvalues, eigenvectors)`` in the pencil's terms,
+    ``lambda = sigma + 1/mu`` and ``phi = A^{-1/2} psi``, and with
+    ``return_residuals`` also their :func:`residual_norms`.
+    """
+    n = W.shape[0]
+    sigma = shift(a)
+    sqrt_a = np.sqrt(a)
+    constant = sqrt_a / np.linalg.norm(sqrt_a)  # psi_1, the deflated null vector
+    if k == 1:
+        values, vectors = np.zeros(1), (constant / sqrt_a)[:, None]
+        residuals = residual_norms(W, a, values, vectors)
+        return (values, vectors, residuals) if return_residuals else (values, vectors)
+    wanted = k - 1
+    block = max(1, min(block, (n - k) // 4))
+    keep = wanted + block
+    basis = min(basis or 2 * wanted + 5 * block, n - block - 1)
+    apply_c = ShiftInvertOperator(factor, a)
+    Qt = np.zeros((basis + block, n))  # rows: the orthonormal basis vectors
+    ritz = np.empty((keep, n))  # rows: the Ritz vectors, formed near convergence and at restarts
+    H = np.zeros((basis + block, basis + block))
+    _orthonormal_rows(_deflate(start_vectors(n, block).T.copy(), constant), out=Qt[:block])
+    # Qt[:done] has its image under C in H, Qt[done:filled] is pending; C Qt[done:filled]
+    # couples with Qt[previous:] only
+    previous, done, filled = 0, 0, block
+    typical_norm = np.sqrt(np.sum(a * a) / np.sum(a))  # ||A^{1/2} psi|| of a smooth unit psi
+    # on the predicted residuals (within about 1 % of the exact ones); tightened if optimistic
+    threshold = 0.9 * tol
+    skip = 0
+    for _ in range(max_restarts):
+        while True:
+            previous, (done, filled) = done, _expand(Qt, H, previous, done, filled, apply_c,
+                                                     constant)
+            if done < keep and filled <= basis:
+                continue
+            if skip > 0 and filled <= basis:
+                skip -= 1
+                continue
+            theta, S = sla.eigh(H[:done, :done], driver="evd")
+            theta, S = theta[::-1], S[:, ::-1]
+            coupling = H[done:filled, :done] @ S[:, :keep]  # P^T C (Q s_i): Ritz residuals in C
+            predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
+                                             theta[:wanted], typical_norm).max()
+            skip = _blocks_to_skip(predicted / threshold)
+            formed = predicted <= threshold
+            if formed:
+                np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
+                values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
+                vectors = _pencil_vectors(constant, ritz[:wanted], sqrt_a)
+                residuals = residual_norms(W, a, values, vectors)
+                residual = residuals.max()
+                if residual <= tol:
+                    return (values, vectors, residuals) if return_residuals else (values, vectors)
+                threshold = min(0.9 * tol * predicted / residual, 0.5 * threshold)
+            if filled > basis:
+                break
+        if not formed:
+            np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
+        width = filled - done
+        Qt[keep:keep + width] = Qt[done:filled]
+        Qt[:keep] = ritz
+        H[:] = 0.0
+        H[:keep, :keep] = np.diag(theta[:keep])
+        H[keep:keep + width, :keep] = coupling
+        H[:keep, keep:keep + width] = coupling.T
+        previous, done, filled = 0, keep, keep + width
+    raise RuntimeError(f"block Krylov did not converge in {max_restarts} restarts "
+                       f"({apply_c.n_solves} solves)")
+
+
+def _predicted_residuals(W, a, pending, coupling, mu, typical_norm):
+    """Pencil residuals of the Ritz pairs, predicted from the Krylov relation; shape (wanted,).
+
+    For a Ritz pair ``(mu_i, psi_i)`` of ``C``, ``C psi_i - mu_i psi_i = P c_i``
+    with ``P`` the pending block (rows ``pending``) and ``c_i`` its column of
+    ``coupling``. With ``phi_i = A^{-1/2} psi_i`` and ``lambda_i = sigma +
+    1/mu_i`` this is ``W phi_i - lambda_i A phi_i = -K A^{-1/2} P c_i / mu_i``,
+    so with ``Z = K A^{-1/2} P`` (one sparse product with ``block`` vectors)
+    ``||W phi_i - lambda_i A phi_i|| = sqrt(c_i^T Z^T Z c_i) / mu_i``. ``||A
+    phi_i||`` is taken as that of a smooth unit ``psi``, ``sqrt(sum a^2 / sum
+    a)``, and the residual is scaled as in :func:`residual_norms`. This only decides
+    when to form the Ritz vectors; their residuals are then computed exactly.
+    """
+    sigma = shift(a)
+    X = np.ascontiguousarray(pending.T) / np.sqrt(a)[:, None]
+    Z = W @ X
+    Z -= sigma * (a[:, None] * X)
+    gram = Z.T @ Z
+    squares = np.einsum("ji,jk,ki->i", coupling, gram, coupling)
+    values = sigma + 1.0 / mu
+    area = float(a.sum())
+    return (np.sqrt(np.maximum(squares, 0.0)) * area
+            / (mu * (1.0 + np.abs(values) * area) * typical_norm))
+
+
+def _blocks_to_skip(ratio):
+    """Rayleigh-Ritz checks that cannot succeed, from ``ratio`` = predicted residual / threshold.
+
+    The predicted residual falls by less than a factor 10 per block (3-6 on
+    meshes), so with ``ratio >= 10^(s + 2)`` the next ``s`` checks (at most 3)
+    would fail: skipping them changes neither the basis nor the result.
+    """
+    if not ratio > 1e3:
+        return 0
+    return int(min(3, np.floor(np.log10(ratio)) - 2))
+
+
+def _pencil_vectors(constant, ritz_rows, sqrt_a):
+    """``Phi = A^{-1/2} [psi_1, Psi]`` as an (n, k) C-contiguous array from Ritz rows ``Psi^T``."""
+    vectors = np.empty((constant.shape[0], ritz_rows.shape[0] + 1))
+    vectors[:, 0] = constant / sqrt_a
+    np.divide(ritz_rows.T, sqrt_a[:, None], out=vectors[:, 1:])
+    return vectors
+
+
+def _deflate(Yt, constant, scratch=None):
+    """Remove the component along the unit vector ``constant`` from each row, in place
+    (``scratch``: an array of ``Yt``'s shape for the temporary)."""
+    Yt -= np.outer(Yt @ constant, constant, out=scratch)
+    return Yt
+
+
+def _orthonormal_rows(Yt, out):
+    """``Y = P R`` by Cholesky QR for the rows ``Y^T``: writes ``P^T`` into ``out``
+    (an array of ``Yt``'s shape) and returns ``R``.
+
+    Householder QR is used if ``Y^T Y`` is numerically singular.
+    """
+    try:
+        R = sla.cholesky(Yt @ Yt.T)
+        singular = np.abs(np.diag(R)).min() <= 1e-6 * np.abs(np.diag(R)).max()
+    except np.linalg.LinAlgError:
+        singular = True
+    if singular:
+        P, R = np.linalg.qr(Yt.T)
+        out[...] = P.T
+    else:
+        np.matmul(sla.solve_triangular(R, np.eye(R.shape[0])).T, Yt, out=out)
+    return R
+
+
+def _expand(Qt, H, previous, done, filled, apply_c, constant):
+    """Apply ``C`` to the pending block ``Qt[done:filled]``, orthogonalize, append the next block.
+
+    In exact arithmetic ``C P_i`` is orthogonal to every basis vector but those
+    from ``previous`` on (the previous block, or all kept Ritz vectors right
+    after a restart), so the Gram-Schmidt pass runs over those only. The
+    overlaps with the whole basis are then measured, and a second pass over it
+    removes them when round-off has made them exceed ``1e-12`` of the block's
+    norm (a sampled form of partial reorthogonalization: the loss of
+    orthogonality grows slowly, block by block).
+    """
+    width = filled - done
+    scratch = apply_c.buffers(width)[3]
+    Yt = _deflate(apply_c(Qt[done:filled]), constant, scratch)
+    local = Qt[previous:filled]
+    coefficients = np.zeros((filled, width))
+    coefficients[previous:] = (Yt @ local.T).T
+    Yt -= np.matmul(coefficients[previous:].T, local, out=scratch)
+    _deflate(Yt, constant, scratch)
+    basis = Qt[:filled]
+    correction = (Yt @ basis.T).T
+    if np.abs(correction).max() > _REORTHOGONALIZE * np.linalg.norm(Yt, axis=1).min():
+        Yt -= np.matmul(correction.T, basis, out=scratch)
+        coefficients += correction
+    H[:filled, done:filled] = coefficients
+    H[done:filled, :filled] = coefficients.T
+    R = _orthonormal_rows(Yt, out=Qt[filled:filled + width])
+    H[filled:filled + width, done:filled] = R
+    H[done:filled, filled:filled + width] = R.T
+    return filled, filled + width

@@ -1,0 +1,203 @@
+"""Checks of computed eigenpairs of ``W phi = lambda A phi``, all invariant under a scaling of the mesh.
+
+Scaling a surface by ``s`` leaves the cotangent stiffness ``W`` unchanged and maps
+``A -> s^2 A``, ``lambda -> lambda / s^2``, ``phi -> phi / s``. Every measure here is
+unchanged by that map, so a mesh in nanometres is checked exactly as the same mesh in
+millimetres: eigenvalues are measured in the natural unit of the surface, ``1 / |A|`` with
+``|A| = sum_j a_j`` its area.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = [
+    "RESIDUAL_TOL",
+    "ORTHONORMALITY_TOL",
+    "residual_norms",
+    "a_orthonormality_error",
+    "verify_eigenpairs",
+    "rayleigh_ritz",
+    "fix_signs",
+]
+
+#: Acceptance thresholds of :func:`verify_eigenpairs`.
+RESIDUAL_TOL = 1e-6
+ORTHONORMALITY_TOL = 1e-8
+
+#: Columns (eigenvectors) per block in the checks: temporaries stay at ``m * 16`` floats.
+_CHECK_BLOCK = 16
+
+
+def residual_norms(W, a, eigenvalues, eigenvectors) -> np.ndarray:
+    """Scale-invariant relative residuals, shape (k,).
+
+    .. math::
+
+        r_l = \\frac{\\|W \\phi_l - \\lambda_l A \\phi_l\\|}
+                   {(|A|^{-1} + \\lambda_l) \\, \\|A \\phi_l\\|},
+        \\qquad |A| = \\textstyle\\sum_j a_j,
+
+    i.e. ``||W phi - lambda A phi|| / ((1 + lambda) ||A phi||)`` of the same surface scaled to
+    unit area. Scaling the mesh (or ``a`` alone) leaves ``r`` unchanged.
+
+    Parameters
+    ----------
+    W : scipy.sparse matrix of shape (m, m)
+        Stiffness matrix (symmetric positive semi-definite).
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvalues : ndarray of shape (k,)
+    eigenvectors : ndarray of shape (m, k)
+
+    Returns
+    -------
+    ndarray of shape (k,)
+        One relative residual per pair (Euclidean norms).
+    """
+    eigenvalues = np.asarray(eigenvalues, dtype=np.float64)
+    residuals = np.empty(eigenvalues.shape[0])
+    for start in range(0, eigenvalues.shape[0], _CHECK_BLOCK):
+        block = slice(start, start + _CHECK_BLOCK)
+        A_phi = a[:, None] * eigenvectors[:, block]
+        R = W @ eigenvectors[:, block]
+        R -= A_phi * eigenvalues[None, block]
+        residuals[block] = np.sqrt(_column_sq_norms(R) / _column_sq_norms(A_phi))
+    area = float(np.sum(a))
+    return residuals * area / (1.0 + np.abs(eigenvalues) * area)
+
+
+def _column_sq_norms(X):
+    return np.einsum("ij,ij->j", X, X)
+
+
+def a_orthonormality_error(a, eigenvectors) -> float:
+    """``max |Phi^T A Phi - I|``: the loss of A-orthonormality of the columns of ``Phi``.
+
+    Parameters
+    ----------
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvectors : ndarray of shape (m, k)
+
+    Returns
+    -------
+    float
+        Largest absolute entry of the ``(k, k)`` matrix ``Phi^T A Phi - I`` (scale-invariant:
+        A-orthonormal vectors of a scaled mesh are the scaled vectors).
+    """
+    gram = a_gram(a, eigenvectors)
+    return float(np.abs(gram - np.eye(gram.shape[0])).max())
+
+
+def a_gram(a, eigenvectors) -> np.ndarray:
+    """``Phi^T A Phi``, shape (k, k), accumulated over blocks of vertices."""
+    rows = max(1, (_CHECK_BLOCK * eigenvectors.shape[0]) // max(eigenvectors.shape[1], 1))
+    gram = np.zeros((eigenvectors.shape[1], eigenvectors.shape[1]))
+    for start in range(0, eigenvectors.shape[0], rows):
+        block = eigenvectors[start:start + rows]
+        gram += block.T @ (a[start:start + rows, None] * block)
+    return gram
+
+
+def verify_eigenpairs(W, a, eigenvalues, eigenvectors, residuals=None):
+    """Residuals (k,), A-orthonormality error, and whether both meet the thresholds.
+
+    The thresholds are ``residual <= 1e-6`` for every pair (:func:`residual_norms`,
+    scale-invariant) and ``||Phi^T A Phi - I||_max <= 1e-8``; non-finite values always fail.
+    ``residuals`` already computed by :func:`residual_norms` for these very pairs may be
+    passed in to save recomputing them.
+
+    Parameters
+    ----------
+    W : scipy.sparse matrix of shape (m, m)
+        Stiffness matrix (symmetric positive semi-definite).
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvalues : ndarray of shape (k,)
+    eigenvectors : ndarray of shape (m, k)
+    residuals : ndarray of shape (k,), optional
+
+    Returns
+    -------
+    residuals : ndarray of shape (k,)
+    orthonormality : float
+        :func:`a_orthonormality_error`.
+    ok : bool
+        Whether every check passed.
+    """
+    if residuals is None:
+        residuals = residual_norms(W, a, eigenvalues, eigenvectors)
+    orthonormality = a_orthonormality_error(a, eigenvectors)
+    ok = bool(
+        np.all(np.isfinite(eigenvalues))
+        and np.all(np.isfinite(residuals))
+        and residuals.max(initial=0.0) <= RESIDUAL_TOL
+        and orthonormality <= ORTHONORMALITY_TOL
+    )
+    return residuals, orthonormality, ok
+
+
+def rayleigh_ritz(W, a, eigenvectors) -> tuple[np.ndarray, np.ndarray]:
+    """Rayleigh-Ritz of the pencil on ``span(Phi)`` in the A inner product.
+
+    A-orthonormalizes the basis by Cholesky QR (``Phi^T A Phi = R^T R``,
+    ``Q = Phi R^{-1}``) and diagonalizes ``Q^T W Q``. It repairs the loss of
+    A-orthonormality inside (near-)degenerate clusters and never increases the
+    residuals of a subspace that contains the eigenvectors.
+
+    Parameters
+    ----------
+    W : scipy.sparse matrix of shape (m, m)
+        Stiffness matrix (symmetric positive semi-definite).
+    a : ndarray of shape (m,)
+        Diagonal of the lumped mass matrix A.
+    eigenvectors : ndarray of shape (m, k)
+        Basis of the subspace (full column rank in the A inner product).
+
+    Returns
+    -------
+    eigenvalues : ndarray of shape (k,)
+        Ritz values, ascending.
+    eigenvectors : ndarray of shape (m, k)
+        A-orthonormal Ritz vectors.
+    """
+    gram = a_gram(a, eigenvectors)
+    R = sla.cholesky((gram + gram.T) / 2.0)
+    Q = sla.solve_triangular(R, eigenvectors.T, trans="T").T
+    H = Q.T @ (W @ Q)
+    values, S = sla.eigh((H + H.T) / 2.0)
+    return values, Q @ S
+
+
+def fix_signs(eigenvectors: np.ndarray) -> np.ndarray:
+    """Flip each column so that its entry of largest magnitude is positive.
+
+    Ties (within a relative 1e-3) go to the lowest vertex index, so the choice
+    does not depend on round-off between symmetric vertices.
+
+    Parameters
+    ----------
+    eigenvectors : ndarray of shape (m, k)
+
+    Returns
+    -------
+    ndarray of shape (m, k)
+        A new array: ``eigenvectors * s`` with ``s_l = sign(phi_l(j_l))`` at the
+        vertex ``j_l`` of largest ``|phi_l|``.
+    """
+    return eigenvectors * sign_flips(eigenvectors)
+
+
+def sign_flips(eigenvectors: np.ndarray) -> np.ndarray:
+    """The (k,) signs of :func:`fix_signs`, computed a block of columns at a time."""
+    signs = np.ones(eigenvectors.shape[1])
+    for start in range(0, eigenvectors.shape[1], _CHECK_BLOCK):
+        columns = eigenvectors[:, start:start + _CHECK_BLOCK]
+        magnitude = np.abs(columns)
+        near_max = magnitude >= (1.0 - 1e-3) * magnitude.max(axis=0, keepdims=True)
+        pivot = np.argmax(near_max, axis=0)
+        block_signs = np.sign(columns[pivot, np.arange(columns.shape[1])])
+        signs[start:start + columns.shape[1]] = np.where(block_signs == 0, 1.0, block_signs)
+    return signs
