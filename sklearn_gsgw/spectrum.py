@@ -45,6 +45,11 @@ LAPLACIANS = ("cotan", "intrinsic_delaunay")
 #: ``lambda * area`` at or below this counts as a zero eigenvalue (a connected component).
 ZERO_EIGENVALUE_TOL = 1e-6
 
+#: Smallest triangle angle (degrees) that ``laplacian="intrinsic_delaunay"`` accepts. Below it
+#: the edge-flip test is decided by round-off, and libigl's flip loop was seen not to end
+#: (memory grew past 16 GB) at 4e-8 degrees; needle triangles of real scans (0.7 degrees) pass.
+MIN_INTRINSIC_DELAUNAY_ANGLE = 1e-4
+
 
 def _readonly(array) -> np.ndarray:
     """A read-only float64 array that no one else can write: ``array`` itself if it
@@ -279,7 +284,9 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
         Delaunay triangulation of the same surface
         (``igl.intrinsic_delaunay_cotmatrix``), whose weights are non-negative
         and robust to needle triangles. The mass matrix is built on the input
-        triangles in both cases.
+        triangles in both cases. The intrinsic Delaunay flips need triangles whose
+        smallest angle is at least ``MIN_INTRINSIC_DELAUNAY_ANGLE`` (1e-4 degrees, a
+        scale-invariant bound); a mesh with a flatter triangle is refused.
 
     Returns
     -------
@@ -288,6 +295,13 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
         ``W_ij = -(cot alpha_ij + cot beta_ij) / 2`` for each edge ``ij``.
     a : ndarray of shape (m,)
         Vertex areas, the diagonal of ``A``; ``a.sum()`` is the surface area.
+
+    Raises
+    ------
+    ValueError
+        With ``laplacian="intrinsic_delaunay"``, if a triangle has an angle below
+        ``MIN_INTRINSIC_DELAUNAY_ANGLE`` degrees (the message names the mesh, the
+        triangle and its angle).
     """
     if mass not in MASS_TYPES:
         raise ValueError(f"mass must be one of {sorted(MASS_TYPES)}, got {mass!r}")
@@ -297,11 +311,37 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     if laplacian == "cotan":
         L = igl.cotmatrix(V, F)
     else:
+        _check_flippable(mesh)
         L = igl.intrinsic_delaunay_cotmatrix(V, F)[0]
     W = sp.csr_matrix(-L)
     W = ((W + W.T) * 0.5).tocsr()  # exact symmetry; libigl's is symmetric up to round-off
     a = np.asarray(igl.massmatrix(V, F, MASS_TYPES[mass]).diagonal(), dtype=np.float64)
     return W, a
+
+
+def _smallest_angle(vertices, faces) -> tuple[float, int]:
+    """Smallest interior angle of the triangles (degrees) and its triangle's index."""
+    corners = vertices[faces]
+    smallest = np.full(faces.shape[0], np.pi)
+    for corner in range(3):
+        u = corners[:, (corner + 1) % 3] - corners[:, corner]
+        w = corners[:, (corner + 2) % 3] - corners[:, corner]
+        angle = np.arctan2(np.linalg.norm(np.cross(u, w), axis=1), np.einsum("ij,ij->i", u, w))
+        np.minimum(smallest, angle, out=smallest)
+    face = int(np.argmin(smallest))
+    return float(np.degrees(smallest[face])), face
+
+
+def _check_flippable(mesh: TriMesh) -> None:
+    """Refuse triangles too flat for the intrinsic Delaunay flips (scale-invariant)."""
+    angle, face = _smallest_angle(mesh.vertices, mesh.faces)
+    if not angle >= MIN_INTRINSIC_DELAUNAY_ANGLE:
+        raise ValueError(
+            f"{mesh.name}: laplacian='intrinsic_delaunay' needs triangles with angles of at "
+            f"least {MIN_INTRINSIC_DELAUNAY_ANGLE:g} degrees, but triangle {face} has a minimum "
+            f"angle of {angle:.3g} degrees; remove the near-degenerate triangles (e.g. collapse "
+            "their shortest edge) or use laplacian='cotan'"
+        )
 
 
 def compute_spectrum(
