@@ -27,6 +27,9 @@ SHARED_MESHES = Path(
 )
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                     "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
+#: Variables that change BLAS or numpy speed: recorded, and identical for every method.
+TUNING_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_VERBOSE",
+                    "NUMPY_MADVISE_HUGEPAGE", "MKL_DEBUG_CPU_TYPE")
 
 try:
     import sklearn_gsgw  # noqa: F401
@@ -58,24 +61,32 @@ def time_summary(times: list[float]) -> dict:
     return {"median_s": median(times), "raw_s": [float(t) for t in times]}
 
 
-def worker_env(threads: int) -> dict:
-    """Environment of a worker subprocess: the repository importable, ``threads`` BLAS threads."""
+def worker_env(threads: int, extra: dict | None = None) -> dict:
+    """Environment of a worker subprocess: the repository importable, ``threads`` BLAS threads,
+    everything else as in this process (so identical for every method), plus ``extra``."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     for variable in THREAD_VARIABLES:
         env[variable] = str(threads)
+    env.update(extra or {})
     return env
 
 
-def run_worker(script: str, arguments: list[str], threads: int, timeout: float | None = None):
+def tuning_environment() -> dict:
+    """The BLAS/numpy tuning variables set in this environment (``env | grep OPENBLAS``)."""
+    return {name: os.environ[name] for name in TUNING_VARIABLES if name in os.environ}
+
+
+def run_worker(script: str, arguments: list[str], threads: int, timeout: float | None = None,
+               extra_env: dict | None = None):
     """Run ``python script --worker ARGUMENTS`` in a fresh process; its last stdout line is JSON.
 
     Returns the decoded dict, or ``None`` (with a message) when the worker ran past ``timeout``.
     """
     command = [sys.executable, script, "--worker", *arguments]
     try:
-        out = subprocess.run(command, env=worker_env(threads), capture_output=True, text=True,
-                             check=False, timeout=timeout)
+        out = subprocess.run(command, env=worker_env(threads, extra_env), capture_output=True,
+                             text=True, check=False, timeout=timeout)
     except subprocess.TimeoutExpired:
         print(f"  {' '.join(arguments)}: stopped after {timeout:.0f} s (--timeout)", flush=True)
         return None
@@ -103,6 +114,19 @@ def _memory_gb() -> float | None:
     except OSError:
         pass
     return None
+
+
+def _transparent_hugepages() -> dict:
+    """The kernel's THP ``enabled`` and ``defrag`` settings (Linux), e.g. ``madvise``."""
+    settings = {}
+    for name in ("enabled", "defrag"):
+        try:
+            text = Path(f"/sys/kernel/mm/transparent_hugepage/{name}").read_text()
+        except OSError:
+            continue
+        chosen = [word[1:-1] for word in text.split() if word.startswith("[")]
+        settings[name] = chosen[0] if chosen else text.strip()
+    return settings
 
 
 def _git_commit() -> str | None:
@@ -137,7 +161,8 @@ def machine_info() -> dict:
         physical = None
     return {"cpu": _cpu_model(), "logical_cpus": os.cpu_count(), "physical_cores": physical,
             "memory_gb": _memory_gb(),
-            "load_average": os.getloadavg(), "platform": platform.platform(),
+            "load_average": os.getloadavg(), "tuning_environment": tuning_environment(),
+            "transparent_hugepages": _transparent_hugepages(), "platform": platform.platform(),
             "versions": versions, "threadpools": blas, "git_commit": _git_commit(),
             "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
 
@@ -148,9 +173,13 @@ def machine_markdown(info: dict) -> str:
                      for p in info["threadpools"])
     load = " / ".join(f"{x:.1f}" for x in info["load_average"])
     memory = f"{info['memory_gb']:.0f} GB RAM" if info["memory_gb"] else "RAM unknown"
+    tuning = ", ".join(f"{k}={v}" for k, v in info.get("tuning_environment", {}).items())
+    thp = ", ".join(f"{k} {v}" for k, v in info.get("transparent_hugepages", {}).items())
     return (f"Machine: {info['cpu']}, {info['logical_cpus']} logical CPUs, {memory}; "
-            f"load average at start {load}; {info['date_utc']}, commit {info['git_commit']}.\n"
-            f"Versions: {versions}. BLAS: {blas}.\n")
+            f"load average at start {load}; commit {info['git_commit']}.\n"
+            f"Versions: {versions}. BLAS: {blas}.\n"
+            f"Environment of every worker: {tuning or 'no OPENBLAS_*/NUMPY_* tuning variables'}"
+            f"; transparent huge pages: {thp or 'unknown'}.\n")
 
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:

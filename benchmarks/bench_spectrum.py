@@ -1,36 +1,47 @@
-"""Benchmark (a) and (e): our spectra against scipy's eigsh shift-invert, and LaPy as a peer.
+"""Benchmark (a) and (e): our spectra against scipy's eigsh, decomposed, and LaPy as a peer.
 
-Methods, each timed on the same mesh in the same run:
+Every method starts from the same vertex and face arrays and is timed in two parts, the
+operators (libigl ``W = -cotmatrix``, Voronoi ``A``) and the solve, so that the table gives
+both the solve alone and the end-to-end time:
 
 - ``eigsh`` (the baseline, what most code does)::
 
       eigsh(W, k, M=A, sigma=-1e-6, which="LM")    # SuperLU on W + 1e-6 A, ARPACK mode 3
 
-- ``solver``: :func:`sklearn_gsgw.solvers.solve_eigenpairs` (the solver inside
-  :class:`~sklearn_gsgw.LBOSpectrum`) on the same ``W = -cotmatrix`` and Voronoi ``A``
-  (both built before the clock starts, as for the baseline);
-- ``transform``: the whole ``LBOSpectrum(n_eigs=k).transform([mesh])`` -- mesh check,
-  operator assembly, solve, verification;
+  at its default ``tol=0`` (machine precision);
+- ``eigsh_tol``: the same with ``tol=1e-8``, the accuracy the project's iteration stops at
+  (its residual bound), so that the comparison is at matched accuracy;
+- ``eigsh_cholmod``: eigsh mode 3 with the project's own CHOLMOD factor of ``W + 1e-6 A``
+  as ``OPinv`` (``tol=1e-8``): the factorization backend without the block iteration;
+- ``krylov_superlu``: the project's block Krylov iteration on SuperLU,
+  ``solve_eigenpairs(W, a, k, solver="superlu")``: the iteration without CHOLMOD;
+- ``solver``: ``solve_eigenpairs(W, a, k)``, the project's default (CHOLMOD and block Krylov);
+- ``transform``: the project's full path, ``LBOSpectrum(n_eigs=k).fit_transform([(V, F)])``
+  (input coercion, mesh checks, operators, solve, verification, the Spectrum);
+- ``transform_thp_off``: ``transform`` in a process started with
+  ``NUMPY_MADVISE_HUGEPAGE=0`` (numpy's public switch for its transparent-huge-page advice),
+  the only method whose environment differs, to measure that one setting;
 - ``lapy`` (case e, when ``lapy`` is installed: ``pip install -e ".[bench]"``): LaPy's
   ShapeDNA eigen-solve, ``lapy.Solver(lapy.TriaMesh(V, F)).eigs(k)`` with its defaults
-  (linear FEM stiffness and the *consistent*, non-lumped mass matrix, SuperLU, ARPACK,
-  ``sigma=-0.01``); timed as assembly + eigs (comparable with ``transform``) and eigs alone.
-  LaPy's operators are not ours (same cotangent stiffness, different mass matrix), so the
-  table also gives the relative difference of its eigenvalues from ours: a peer reference,
-  not a like-for-like check.
+  (linear FEM stiffness and the *consistent* mass matrix, SuperLU, ARPACK,
+  ``sigma=-0.01``); its assembly counts as its operators. LaPy's operators are not ours, so
+  its eigenvalues are a peer reference, not a like-for-like check.
 
-Every (mesh, k, method) runs in a fresh subprocess, so that its peak resident memory
-(``ru_maxrss``) is its own; the methods alternate within each of ``--repeat`` rounds, and
-the table gives the *median* over the rounds (the JSON keeps every round). The ratios are
-medians of the baseline over medians of the method, in the same run under the same load.
-Both wall-clock and CPU time (``time.process_time``) are kept: on a shared machine the CPU
-time is the steadier of the two. BLAS runs single-threaded in every worker (``--threads``).
+Every (mesh, k, method) runs in a fresh subprocess (after one untimed warm-up call on a
+642-vertex icosphere, so that imports done on first use are not counted per mesh) with one
+BLAS thread and otherwise the
+environment of this process, identical for every method (the OPENBLAS_* and NUMPY_* tuning
+variables found are recorded); the methods alternate within each of ``--repeat`` rounds, and
+the table gives medians over the rounds (the JSON keeps every round). Ratios are medians of
+the baseline over medians of the method, in the same run; CPU time (``time.process_time``)
+is kept beside wall time, being the steadier of the two on a shared machine. The load
+average at the start and at the end is recorded.
 
 Usage::
 
-    python benchmarks/bench_spectrum.py           # icospheres of 10,242 / 40,962 / 163,842
-                                                  # vertices and every mesh in
-                                                  # ../shared/data/meshes; k = 31, 100
+    python benchmarks/bench_spectrum.py           # every mesh in ../shared/data/meshes and
+                                                  # icospheres of 10,242 / 40,962 vertices;
+                                                  # k = 31, 100
     python benchmarks/bench_spectrum.py --quick   # 2,562 and 10,242 vertices, k = 31, once
 
 Results: ``benchmarks/results/bench_spectrum.{json,md}``.
@@ -40,6 +51,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -58,9 +70,24 @@ from _common import (
     write_results,
 )
 
-OURS = ("eigsh", "solver", "transform")
-SPHERES = ("ico5", "ico6", "ico7")
+BASELINE = "eigsh"
+METHODS = ("eigsh", "eigsh_tol", "eigsh_cholmod", "krylov_superlu", "solver", "transform",
+           "transform_thp_off")
+LABELS = {
+    "eigsh": "eigsh (SuperLU, tol=0)",
+    "eigsh_tol": "eigsh (SuperLU, tol=1e-8)",
+    "eigsh_cholmod": "eigsh on our CHOLMOD factor",
+    "krylov_superlu": "our iteration on SuperLU",
+    "solver": "our solver (CHOLMOD + block Krylov)",
+    "transform": "LBOSpectrum end to end",
+    "transform_thp_off": "LBOSpectrum, NUMPY_MADVISE_HUGEPAGE=0",
+    "lapy": "LaPy 1.x eigs",
+}
+EXTRA_ENV = {"transform_thp_off": {"NUMPY_MADVISE_HUGEPAGE": "0"}}
+SPHERES = ("ico5", "ico6")
 QUICK_MESHES = ("ico4", "ico5")
+MATCHED_TOL = 1e-8
+EIGSH_SIGMA = -1e-6
 
 
 def lapy_available() -> bool:
@@ -71,60 +98,120 @@ def lapy_available() -> bool:
     return True
 
 
-def load(mesh_id: str):
+def load_arrays(mesh_id: str):
+    """Vertex (m, 3) and face (n, 3) arrays of an icosphere ``icoN`` or a shared mesh file."""
     from sklearn_gsgw.datasets import make_icosphere
     from sklearn_gsgw.io import load_mesh
 
-    if mesh_id.startswith("ico"):
-        return make_icosphere(int(mesh_id[3:]))
-    return load_mesh(SHARED_MESHES / mesh_id)
+    mesh = make_icosphere(int(mesh_id[3:])) if mesh_id.startswith("ico") else load_mesh(
+        SHARED_MESHES / mesh_id)
+    return np.array(mesh.vertices), np.array(mesh.faces)
 
 
-def _solve(mesh, k: int, method: str):
-    """Eigenvalues of ``method`` on ``mesh``, its timed seconds (wall, cpu) and a detail."""
+class _Clock:
+    """Wall and CPU seconds of consecutive stages."""
+
+    def __init__(self):
+        self.stages = {}
+        self._wall, self._cpu = time.perf_counter(), time.process_time()
+
+    def lap(self, stage: str):
+        wall, cpu = time.perf_counter(), time.process_time()
+        self.stages[stage] = {"wall_s": wall - self._wall, "cpu_s": cpu - self._cpu}
+        self._wall, self._cpu = wall, cpu
+
+
+def _libigl_operators(V, F):
+    import igl
     import scipy.sparse as sp
+
+    W = sp.csc_matrix(-igl.cotmatrix(V, F))
+    A = sp.csc_matrix(igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI))
+    return W, A
+
+
+def _eigsh(W, A, k, tol, OPinv=None):
     import scipy.sparse.linalg as spla
 
+    v0 = np.random.default_rng(0).standard_normal(W.shape[0])
+    return np.sort(spla.eigsh(W, k, M=A, sigma=EIGSH_SIGMA, which="LM", v0=v0, tol=tol,
+                              OPinv=OPinv)[0])
+
+
+def _cholmod_opinv(W, A):
+    """``(W - sigma A)^{-1}`` as a LinearOperator on the project's CHOLMOD factor."""
+    import scipy.sparse.linalg as spla
+
+    from sklearn_gsgw.solvers.backends import factorize
+
+    factor = factorize("cholespy", (W - EIGSH_SIGMA * A).tocsr())
+    n = W.shape[0]
+    return spla.LinearOperator((n, n), matvec=lambda x: factor.solve(np.ravel(x)),
+                               dtype=np.float64)
+
+
+def measure(V, F, k: int, method: str):
+    """Eigenvalues, stage times and a detail of ``method`` from the arrays ``V, F``."""
     from sklearn_gsgw.solvers import solve_eigenpairs
     from sklearn_gsgw.spectrum import LBOSpectrum, laplace_beltrami_operators
 
-    extra = {}
-    if method in ("eigsh", "solver"):
-        W, a = laplace_beltrami_operators(mesh)
-    wall, cpu = time.perf_counter(), time.process_time()
-    if method == "eigsh":
-        v0 = np.random.default_rng(0).standard_normal(W.shape[0])
-        values = np.sort(spla.eigsh(W.tocsc(), k, M=sp.diags(a).tocsc(), sigma=-1e-6,
-                                    which="LM", v0=v0)[0])
-        detail = "splu+arpack"
-    elif method == "solver":
-        result = solve_eigenpairs(W, a, k, solver="auto", name=mesh.name)
-        values, detail = result.eigenvalues, result.method
-    elif method == "transform":
-        values = LBOSpectrum(n_eigs=k).transform([mesh])[0].eigenvalues
-        detail = "LBOSpectrum.transform"
-    else:
-        import lapy
+    clock = _Clock()
+    if method.startswith("transform"):
+        spectrum = LBOSpectrum(n_eigs=k).fit_transform([(V, F)])[0]
+        clock.lap("solve")
+        clock.stages["operators"] = {"wall_s": 0.0, "cpu_s": 0.0}  # inside the one call
+        return spectrum.eigenvalues, clock.stages, "LBOSpectrum.fit_transform"
+    if method.startswith("eigsh"):
+        W, A = _libigl_operators(V, F)
+        clock.lap("operators")
+        if method == "eigsh":
+            values, detail = _eigsh(W, A, k, 0.0), "splu+arpack, tol=0"
+        elif method == "eigsh_tol":
+            values, detail = _eigsh(W, A, k, MATCHED_TOL), f"splu+arpack, tol={MATCHED_TOL:g}"
+        else:
+            values = _eigsh(W, A, k, MATCHED_TOL, OPinv=_cholmod_opinv(W, A))
+            detail = f"cholespy+arpack, tol={MATCHED_TOL:g}"
+        clock.lap("solve")
+        return values, clock.stages, detail
+    if method in ("krylov_superlu", "solver"):
+        from sklearn_gsgw.mesh import TriMesh
 
-        solver = lapy.Solver(lapy.TriaMesh(mesh.vertices, mesh.faces))
-        extra["assembly_wall_s"] = time.perf_counter() - wall
-        eigs_wall, eigs_cpu = time.perf_counter(), time.process_time()
-        values = solver.eigs(k=k, rng=0)[0]
-        extra["eigs_wall_s"] = time.perf_counter() - eigs_wall
-        extra["eigs_cpu_s"] = time.process_time() - eigs_cpu
-        detail = f"lapy {lapy.__version__} Solver(lump=False).eigs"
-    return values, time.perf_counter() - wall, time.process_time() - cpu, detail, extra
+        W, a = laplace_beltrami_operators(TriMesh(V, F))
+        clock.lap("operators")
+        result = solve_eigenpairs(W, a, k, solver="superlu" if method == "krylov_superlu"
+                                  else "auto")
+        clock.lap("solve")
+        return result.eigenvalues, clock.stages, result.method
+    import lapy
+
+    solver = lapy.Solver(lapy.TriaMesh(V, F))
+    clock.lap("operators")
+    values = solver.eigs(k=k, rng=0)[0]
+    clock.lap("solve")
+    return values, clock.stages, f"lapy {lapy.__version__} Solver(lump=False).eigs"
 
 
 def worker(mesh_id: str, k: int, method: str) -> dict:
-    """Time one method on one mesh in this (fresh) process."""
-    mesh = load(mesh_id)
+    """Time one method on one mesh in this (fresh) process, from the arrays on.
+
+    The method first runs once on a 642-vertex icosphere, outside the clock, so that the
+    one-time costs of a process (imports done on first use, e.g. scikit-learn's fit
+    machinery) are not counted as the cost of a mesh; the large arrays of the timed mesh are
+    still new to the process.
+    """
+    warm_V, warm_F = load_arrays("ico3")
+    measure(warm_V, warm_F, min(k, 20), method)
+    V, F = load_arrays(mesh_id)
     rss_before = peak_rss_mb()
-    values, wall, cpu, detail, extra = _solve(mesh, k, method)
+    values, stages, detail = measure(V, F, k, method)
     rss = peak_rss_mb()
-    return {"mesh": mesh_id, "n_vertices": int(mesh.n_vertices), "k": k, "method": method,
-            "detail": detail, "wall_s": wall, "cpu_s": cpu, "peak_rss_mb": rss,
-            "peak_rss_increase_mb": rss - rss_before, **extra,
+    total = {key: sum(stage[key] for stage in stages.values()) for key in ("wall_s", "cpu_s")}
+    return {"mesh": mesh_id, "n_vertices": int(V.shape[0]), "k": k, "method": method,
+            "detail": detail, "stages": stages, **total, "peak_rss_mb": rss,
+            "peak_rss_increase_mb": rss - rss_before,
+            "environment": {name: os.environ.get(name) for name in
+                            ("OPENBLAS_NUM_THREADS", "OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE",
+                             "NUMPY_MADVISE_HUGEPAGE")},
             "eigenvalues": [float(v) for v in values]}
 
 
@@ -135,93 +222,92 @@ def relative_differences(values, reference) -> np.ndarray:
     return np.abs(values[nonzero] - reference[nonzero]) / reference[nonzero]
 
 
-def _medians(case: list[dict], method: str) -> dict:
-    runs = [r for r in case if r["method"] == method]
-    summary = {key: median([r[key] for r in runs])
-               for key in ("wall_s", "cpu_s", "eigs_wall_s", "eigs_cpu_s", "assembly_wall_s")
-               if key in runs[0]}
-    summary["raw_wall_s"] = [r["wall_s"] for r in runs]
-    summary["raw_cpu_s"] = [r["cpu_s"] for r in runs]
-    summary["peak_rss_mb"] = max(r["peak_rss_mb"] for r in runs)
-    summary["detail"] = runs[0]["detail"]
-    summary["eigenvalues"] = runs[0]["eigenvalues"]
+def _method_summary(runs: list[dict]) -> dict:
+    summary = {"detail": runs[0]["detail"], "eigenvalues": runs[0]["eigenvalues"],
+               "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),
+               "raw_wall_s": [r["wall_s"] for r in runs], "raw_cpu_s": [r["cpu_s"] for r in runs]}
+    for key in ("wall_s", "cpu_s"):
+        summary[key] = median([r[key] for r in runs])
+        summary[f"solve_{key}"] = median([r["stages"]["solve"][key] for r in runs])
     return summary
 
 
 def summarize(runs: list[dict], methods: tuple[str, ...]) -> list[dict]:
+    """One row per (mesh, k): per-method medians and their ratios against eigsh."""
     rows = []
     for key in dict.fromkeys((r["mesh"], r["k"]) for r in runs):
         case = [r for r in runs if (r["mesh"], r["k"]) == key]
-        stats = {m: _medians(case, m) for m in methods}
+        stats = {m: _method_summary([r for r in case if r["method"] == m]) for m in methods
+                 if any(r["method"] == m for r in case)}
+        base = stats[BASELINE]
         row = {"mesh": key[0], "n_vertices": case[0]["n_vertices"], "k": key[1],
-               "repeats": len(stats["eigsh"]["raw_wall_s"]), "solver": stats["solver"]["detail"]}
-        base = stats["eigsh"]
-        for m in methods:
-            for field in ("wall_s", "cpu_s", "raw_wall_s", "raw_cpu_s", "peak_rss_mb"):
-                row[f"{m}_{field}"] = stats[m][field]
-            if m != "eigsh":
-                row[f"speedup_{m}_wall"] = ratio(base["wall_s"], stats[m]["wall_s"])
-                row[f"speedup_{m}_cpu"] = ratio(base["cpu_s"], stats[m]["cpu_s"])
-        row["solver_max_rel_diff_vs_eigsh"] = float(relative_differences(
-            stats["solver"]["eigenvalues"], base["eigenvalues"]).max())
+               "repeats": len(base["raw_wall_s"]), "methods": stats}
+        for m, s in stats.items():
+            s["end_to_end_speedup_wall"] = ratio(base["wall_s"], s["wall_s"])
+            s["end_to_end_speedup_cpu"] = ratio(base["cpu_s"], s["cpu_s"])
+            s["solve_speedup_wall"] = ratio(base["solve_wall_s"], s["solve_wall_s"])
+            if m != "lapy":
+                s["max_rel_diff_vs_eigsh"] = float(relative_differences(
+                    s["eigenvalues"], base["eigenvalues"]).max())
         if "lapy" in stats:
-            lapy = stats["lapy"]
-            row["lapy_detail"] = lapy["detail"]
-            row["lapy_eigs_wall_s"] = lapy["eigs_wall_s"]
-            row["lapy_eigs_cpu_s"] = lapy["eigs_cpu_s"]
-            row["lapy_assembly_wall_s"] = lapy["assembly_wall_s"]
-            row["lapy_over_transform_wall"] = ratio(lapy["wall_s"], stats["transform"]["wall_s"])
-            row["lapy_eigs_over_solver_wall"] = ratio(lapy["eigs_wall_s"],
-                                                      stats["solver"]["wall_s"])
-            diff = relative_differences(lapy["eigenvalues"], stats["solver"]["eigenvalues"])
-            row["lapy_rel_diff_vs_ours_median"] = float(np.median(diff))
-            row["lapy_rel_diff_vs_ours_max"] = float(diff.max())
+            diff = relative_differences(stats["lapy"]["eigenvalues"],
+                                        stats["solver"]["eigenvalues"])
+            stats["lapy"]["rel_diff_vs_ours_median"] = float(np.median(diff))
+            stats["lapy"]["rel_diff_vs_ours_max"] = float(diff.max())
         rows.append(row)
     return rows
 
 
-def _time_cell(row, method):
-    return f"{row[f'{method}_wall_s']:.2f} ({row[f'{method}_cpu_s']:.2f})"
+def _headline(rows: list[dict]) -> str:
+    real = [r for r in rows if not r["mesh"].startswith("ico")]
+    lines = []
+    for k in sorted({r["k"] for r in real}):
+        cases = [r for r in real if r["k"] == k]
+        ratios = [r["methods"]["transform"]["end_to_end_speedup_wall"] for r in cases]
+        lines.append(f"- k = {k}: `LBOSpectrum` end to end is {min(ratios):.2f}x to "
+                     f"{max(ratios):.2f}x eigsh end to end (median {median(ratios):.2f}x) on "
+                     f"the {len(cases)} real bone meshes.")
+    return "\n".join(lines) + "\n" if lines else ""
 
 
-def markdown(rows: list[dict], info: dict) -> str:
-    table_a = markdown_table(
-        ["mesh", "vertices", "k", "eigsh s", "solver s", "speed-up", "transform s", "speed-up",
-         "peak RSS MB eigsh / solver / transform", "max rel. diff"],
-        [[r["mesh"], f"{r['n_vertices']:,}", r["k"], _time_cell(r, "eigsh"),
-          _time_cell(r, "solver"),
-          f"{r['speedup_solver_wall']:.2f}x ({r['speedup_solver_cpu']:.2f}x)",
-          _time_cell(r, "transform"),
-          f"{r['speedup_transform_wall']:.2f}x ({r['speedup_transform_cpu']:.2f}x)",
-          f"{r['eigsh_peak_rss_mb']:.0f} / {r['solver_peak_rss_mb']:.0f} / "
-          f"{r['transform_peak_rss_mb']:.0f}", f"{r['solver_max_rel_diff_vs_eigsh']:.1e}"]
-         for r in rows])
-    text = (f"## (a) spectra against scipy's eigsh shift-invert\n\n{machine_markdown(info)}\n"
-            f"Median over {rows[0]['repeats']} rounds, each method in a fresh 1-thread "
-            "process: wall seconds (CPU seconds in brackets); speed-up = eigsh median / "
-            "method median (wall, CPU in brackets). Peak RSS is the worker's `ru_maxrss` "
-            "(interpreter, imports and mesh included). max rel. diff: our eigenvalues "
-            "against eigsh's.\n\n" + table_a)
-    if "lapy_wall_s" in rows[0]:
+def markdown(rows: list[dict], info: dict, load_after) -> str:
+    methods = [m for m in (*METHODS, "lapy") if m in rows[0]["methods"]]
+    header = ["mesh", "vertices", "k"] + [LABELS[m] for m in methods]
+    end_to_end = markdown_table(header, [
+        [r["mesh"], f"{r['n_vertices']:,}", r["k"]]
+        + [f"{r['methods'][m]['wall_s']:.2f} s ({r['methods'][m]['end_to_end_speedup_wall']:.2f}x"
+           f", cpu {r['methods'][m]['end_to_end_speedup_cpu']:.2f}x)" for m in methods]
+        for r in rows])
+    solve_only = markdown_table(header, [
+        [r["mesh"], f"{r['n_vertices']:,}", r["k"]]
+        + [f"{r['methods'][m]['solve_wall_s']:.2f} s ({r['methods'][m]['solve_speedup_wall']:.2f}x)"
+           if not m.startswith("transform") else "-" for m in methods]
+        for r in rows])
+    accuracy = markdown_table(["mesh", "k"] + [LABELS[m] for m in methods if m != "lapy"], [
+        [r["mesh"], r["k"]] + [f"{r['methods'][m]['max_rel_diff_vs_eigsh']:.1e}"
+                               for m in methods if m != "lapy"] for r in rows])
+    load = " / ".join(f"{x:.1f}" for x in load_after)
+    text = (f"## (a) spectra against scipy's eigsh, decomposed\n\n{machine_markdown(info)}"
+            f"Load average at the end: {load}.\n\n"
+            f"Median over {rows[0]['repeats']} rounds, each method in a fresh one-thread "
+            "process from the same vertex and face arrays; in brackets the ratio eigsh median "
+            "/ method median (> 1: faster than eigsh), wall and CPU.\n\n"
+            + _headline(rows) + "\n### End to end (operators + solve)\n\n" + end_to_end
+            + "\n### Solve only (operators built before the clock)\n\n" + solve_only
+            + "\n### Largest relative eigenvalue difference from eigsh (tol=0)\n\n" + accuracy)
+    if "lapy" in rows[0]["methods"]:
         table_e = markdown_table(
-            ["mesh", "vertices", "k", "LaPy assembly+eigs s", "LaPy eigs s",
-             "transform s", "LaPy / transform", "LaPy eigs / solver", "LaPy eigs vs eigsh",
-             "peak RSS MB LaPy / transform", "eigenvalue rel. diff median / max"],
-            [[r["mesh"], f"{r['n_vertices']:,}", r["k"], f"{r['lapy_wall_s']:.2f}",
-              f"{r['lapy_eigs_wall_s']:.2f}", f"{r['transform_wall_s']:.2f}",
-              f"{r['lapy_over_transform_wall']:.2f}x", f"{r['lapy_eigs_over_solver_wall']:.2f}x",
-              f"{ratio(r['eigsh_wall_s'], r['lapy_eigs_wall_s']):.2f}x",
-              f"{r['lapy_peak_rss_mb']:.0f} / {r['transform_peak_rss_mb']:.0f}",
-              f"{r['lapy_rel_diff_vs_ours_median']:.1e} / {r['lapy_rel_diff_vs_ours_max']:.1e}"]
-             for r in rows])
-        text += (f"\n## (e) peer reference: LaPy's ShapeDNA eigen-solve\n\n"
-                 f"{rows[0]['lapy_detail']}, linear FEM with the consistent mass matrix "
-                 "(ours: the same cotangent stiffness with the lumped Voronoi mass), median "
-                 "wall seconds of the same rounds. LaPy / transform and LaPy eigs / solver "
-                 "are LaPy's time over ours (> 1: ours is faster); 'LaPy eigs vs eigsh' is "
-                 "eigsh's time over LaPy's eigs. The eigenvalue difference is "
-                 "|lambda_LaPy - lambda_ours| / lambda_ours over the non-zero eigenvalues: "
-                 "the two discretisations differ by O(h^2), so it is not zero.\n\n" + table_e)
+            ["mesh", "k", "LaPy end to end s", "transform s", "LaPy / transform",
+             "eigenvalue rel. diff from ours, median / max"],
+            [[r["mesh"], r["k"], f"{r['methods']['lapy']['wall_s']:.2f}",
+              f"{r['methods']['transform']['wall_s']:.2f}",
+              f"{ratio(r['methods']['lapy']['wall_s'], r['methods']['transform']['wall_s']):.2f}x",
+              f"{r['methods']['lapy']['rel_diff_vs_ours_median']:.1e} / "
+              f"{r['methods']['lapy']['rel_diff_vs_ours_max']:.1e}"] for r in rows])
+        text += ("\n## (e) peer reference: LaPy's ShapeDNA eigen-solve\n\n"
+                 f"{rows[0]['methods']['lapy']['detail']}: linear FEM with the consistent "
+                 "mass matrix (ours: the same cotangent stiffness with the lumped Voronoi "
+                 "mass), so the eigenvalues differ by the O(h^2) discretization.\n\n" + table_e)
     return text
 
 
@@ -232,6 +318,8 @@ def main(argv=None) -> int:
     parser.add_argument("--meshes", nargs="+", help="icoN or file names in ../shared/data/meshes")
     parser.add_argument("--k", nargs="+", type=int, help="numbers of eigenpairs (31 100)")
     parser.add_argument("--repeat", type=int, help="rounds per method (median kept; 3, quick 1)")
+    parser.add_argument("--methods", nargs="+", choices=METHODS + ("lapy",),
+                        help="a subset of the methods (eigsh is always included)")
     parser.add_argument("--no-lapy", action="store_true", help="leave out case (e)")
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads per worker")
     parser.add_argument("--out", type=Path, default=RESULTS)
@@ -242,34 +330,37 @@ def main(argv=None) -> int:
         mesh_id, k, method = args.worker
         print(json.dumps(worker(mesh_id, int(k), method)))
         return 0
-    meshes = args.meshes or (QUICK_MESHES if args.quick else SPHERES + tuple(real_mesh_files()))
+    meshes = args.meshes or (QUICK_MESHES if args.quick else tuple(real_mesh_files()) + SPHERES)
     ks = args.k or ((31,) if args.quick else (31, 100))
     repeat = args.repeat or (1 if args.quick else 3)
-    methods = OURS
-    if args.no_lapy:
-        print("case (e) left out (--no-lapy)")
+    methods = tuple(dict.fromkeys((BASELINE, *(args.methods or METHODS))))
+    if args.no_lapy or (args.methods and "lapy" not in args.methods):
+        pass
     elif not lapy_available():
         print('case (e) skipped: lapy is not installed (pip install -e ".[bench]")')
-    else:
-        methods = OURS + ("lapy",)
+    elif "lapy" not in methods:
+        methods += ("lapy",)
     info = machine_info()
     runs, started = [], time.perf_counter()
     for mesh_id in meshes:
         for k in ks:
             for _ in range(repeat):
                 for method in methods:
-                    run = run_worker(__file__, [mesh_id, str(k), method], args.threads)
+                    run = run_worker(__file__, [mesh_id, str(k), method], args.threads,
+                                     extra_env=EXTRA_ENV.get(method))
                     runs.append(run)
-                    print(f"{mesh_id:>36} k={k:<4} {method:>9}: wall {run['wall_s']:7.2f} s, "
-                          f"cpu {run['cpu_s']:7.2f} s, peak RSS {run['peak_rss_mb']:6.0f} MB",
+                    print(f"{mesh_id:>36} k={k:<4} {method:>18}: wall {run['wall_s']:7.2f} s "
+                          f"(solve {run['stages']['solve']['wall_s']:6.2f}), cpu "
+                          f"{run['cpu_s']:7.2f} s, peak RSS {run['peak_rss_mb']:6.0f} MB",
                           flush=True)
+    load_after = os.getloadavg()
     rows = summarize(runs, methods)
-    text = markdown(rows, info)
+    text = markdown(rows, info, load_after)
     print("\n" + text)
     write_results(args.out, "bench_spectrum",
-                  {"machine": info, "threads": args.threads, "repeat": repeat,
-                   "elapsed_s": time.perf_counter() - started, "rows": rows, "runs": runs},
-                  text)
+                  {"machine": info, "load_average_end": load_after, "threads": args.threads,
+                   "repeat": repeat, "elapsed_s": time.perf_counter() - started, "rows": rows,
+                   "runs": runs}, text)
     return 0
 
 
