@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -223,11 +224,14 @@ def main(argv=None) -> int:
                       f"operators {run['operators_wall_s']:6.1f} s, solve "
                       f"{run['solve_wall_s']:7.1f} s, peak RSS {run['peak_rss_mb']:7.0f} MB",
                       flush=True)
+    load_after = os.getloadavg()
     rows = summarize(runs)
     text = markdown(rows, info, k, args.threads)
+    text += "\nLoad average at the end: " + " / ".join(f"{x:.1f}" for x in load_after) + ".\n"
     print("\n" + text)
     write_results(args.out, "bench_scale",
-                  {"machine": info, "k": k, "threads": args.threads,
+                  {"machine": info, "load_average_end": load_after, "k": k,
+                   "threads": args.threads,
                    "elapsed_s": time.perf_counter() - started, "rows": rows, "runs": runs},
                   text)
     png = args.out / "bench_scale.png"

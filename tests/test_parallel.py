@@ -54,11 +54,18 @@ def caller_state():
     return pools, np.geterr(), np._core.multiarray._get_madvise_hugepage()
 
 
+def blas_only_threads(_):
+    """Largest thread count of the BLAS pools (OpenMP's limit is per thread, so another
+    thread's setting does not show in a worker thread)."""
+    return max((pool["num_threads"] for pool in threadpool_info()
+                if pool["user_api"] == "blas"), default=1)
+
+
 def overlapping_blas_task(x):
     """Some BLAS work, then a pause, so that tasks on threads overlap in time."""
     a = np.ones((64, 64))
     time.sleep(0.05)
-    return float((a @ a)[0, 0]) + blas_threads(x)
+    return float((a @ a)[0, 0]) + blas_only_threads(x)
 
 
 def worker_policy(_):
@@ -83,6 +90,23 @@ def test_threading_backend_leaves_the_callers_pools_and_numpy_settings():
             with joblib.parallel_config(backend="threading", n_jobs=4):
                 results = parallel_map(overlapping_blas_task, range(12))
             assert results == [64.0 + 1] * 12  # one BLAS thread while it runs
+            assert caller_state() == before
+
+
+def test_lbospectrum_on_threads_leaves_numpys_huge_page_advice_and_the_pools():
+    """The issue's case: after LBOSpectrum(n_jobs=4) on the threading backend numpy's
+    huge-page advice stayed off (the solver toggled it per mesh) and the pools changed."""
+    from sklearn_gsgw import LBOSpectrum
+    from sklearn_gsgw.datasets import make_icosphere
+
+    sphere = make_icosphere(3)
+    meshes = [sphere.with_vertices(sphere.vertices * [1.0, s, 1.0])
+              for s in np.linspace(0.6, 1.4, 8)]
+    with threadpool_limits(limits=2):
+        before = caller_state()
+        for _ in range(3):
+            with joblib.parallel_config(backend="threading", n_jobs=4):
+                LBOSpectrum(n_eigs=10).transform(meshes)
             assert caller_state() == before
 
 
