@@ -323,12 +323,26 @@ def main(argv=None) -> int:
     parser.add_argument("--no-lapy", action="store_true", help="leave out case (e)")
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads per worker")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--summarize", type=Path, metavar="JSON",
+                        help="only write the tables of the runs in JSON (e.g. a partial run)")
     parser.add_argument("--worker", nargs=3, metavar=("MESH", "K", "METHOD"),
                         help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
         mesh_id, k, method = args.worker
         print(json.dumps(worker(mesh_id, int(k), method)))
+        return 0
+    if args.summarize:
+        saved = json.loads(args.summarize.read_text())
+        runs = saved["runs"]
+        methods = tuple(dict.fromkeys(r["method"] for r in runs))
+        complete = [key for key in dict.fromkeys((r["mesh"], r["k"]) for r in runs)
+                    if {r["method"] for r in runs if (r["mesh"], r["k"]) == key} >= set(methods)]
+        rows = summarize([r for r in runs if (r["mesh"], r["k"]) in complete], methods)
+        load_after = saved.get("load_average_end", [float("nan")] * 3)
+        text = markdown(rows, saved["machine"], load_after)
+        print(text)
+        write_results(args.out, "bench_spectrum", {**saved, "rows": rows}, text)
         return 0
     meshes = args.meshes or (QUICK_MESHES if args.quick else tuple(real_mesh_files()) + SPHERES)
     ks = args.k or ((31,) if args.quick else (31, 100))
@@ -353,6 +367,9 @@ def main(argv=None) -> int:
                           f"(solve {run['stages']['solve']['wall_s']:6.2f}), cpu "
                           f"{run['cpu_s']:7.2f} s, peak RSS {run['peak_rss_mb']:6.0f} MB",
                           flush=True)
+            args.out.mkdir(parents=True, exist_ok=True)  # the runs so far, if stopped early
+            (args.out / "bench_spectrum.partial.json").write_text(
+                json.dumps({"machine": info, "runs": runs}) + "\n")
     load_after = os.getloadavg()
     rows = summarize(runs, methods)
     text = markdown(rows, info, load_after)

@@ -125,8 +125,9 @@ def _crash_message(exc: BaseException, items: list, markers: str, received: int)
     more = f" and {len(in_flight) - 10} more" if len(in_flight) > 10 else ""
     which = "not yet finished" if guess else "being processed"
     return (f"a worker process died while these inputs were {which}: {shown}{more}; one of "
-            f"them crashed it (e.g. a segfault in a compiled library). Run them with "
-            f"n_jobs=1 to see which. ({type(exc).__name__}: {exc})")
+            "them crashed it (e.g. a segfault in a compiled library reading or solving it). "
+            "Run them one at a time (n_jobs=1, in a separate process) to see which. "
+            f"({type(exc).__name__}: {exc})")
 
 
 def _progress(iterable, *, total: int, verbose: int, desc: str):

@@ -73,10 +73,13 @@ def worker_policy(_):
 
 
 def dies_on_two(indexed):
+    """Items 0 and 1 return at once; item 2 segfaults its worker after 0.5 s."""
     index, _ = indexed
     if index == 2:
+        time.sleep(0.5)
         os.kill(os.getpid(), signal.SIGSEGV)
-    time.sleep(0.2)
+    if index > 2:
+        time.sleep(1.0)
     return index
 
 
