@@ -1,4 +1,4 @@
-"""parallel_map: order, the thread policy, crashed workers, joblib configuration and progress bar."""
+"""parallel_map: order, thread policy, crashed workers, joblib configuration and progress bar."""
 
 from __future__ import annotations
 

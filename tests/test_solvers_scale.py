@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from sklearn_gsgw import LBOSpectrum, solvers
-from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.spectrum import laplace_beltrami_operators
 

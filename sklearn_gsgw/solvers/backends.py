@@ -1,4 +1,4 @@
-"""Factorization backends of the shifted stiffness ``K = W - sigma A`` (symmetric positive definite).
+"""Factorization backends of the shifted stiffness ``K = W - sigma A`` (SPD).
 
 - ``"cholespy"``: sparse Cholesky ``K = L L^T`` (CHOLMOD through the ``cholespy`` wheel, a core
   dependency where wheels exist); the first choice of ``"auto"``.

@@ -135,7 +135,7 @@ def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") 
 
 
 def _solve_unit_area(W, a, k, solver, name):
-    """``(values, vectors, residuals, orthonormality, method)`` of the pencil with ``sum(a) = 1``."""
+    """``(values, vectors, residuals, orthonormality, method)`` of the pencil with sum(a) = 1."""
     failures = []
     if W.shape[0] <= DENSE_MAX_VERTICES or k >= W.shape[0] - 1:
         values, vectors = arpack.dense_eigenpairs(W, a, k)

@@ -1,4 +1,4 @@
-"""The thick-restart block Krylov iteration on the shift-and-invert operator (the default method)."""
+"""The thick-restart block Krylov iteration on the shift-and-invert operator (default method)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Checks of computed eigenpairs of ``W phi = lambda A phi``, all invariant under a scaling of the mesh.
+"""Checks of computed eigenpairs of ``W phi = lambda A phi``, invariant under a scaling of the mesh.
 
 Scaling a surface by ``s`` leaves the cotangent stiffness ``W`` unchanged and maps
 ``A -> s^2 A``, ``lambda -> lambda / s^2``, ``phi -> phi / s``. Every measure here is
