@@ -26,7 +26,7 @@ from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_cache
 from ._parallel import parallel_map
 from .mesh import TriMesh, enclosed_volume
-from .solvers import SOLVERS, _small_pages, solve_eigenpairs
+from .solvers import SOLVERS, solve_eigenpairs
 
 __all__ = [
     "MeshRepairWarning",
@@ -48,6 +48,11 @@ LAPLACIANS = ("cotan", "intrinsic_delaunay")
 
 #: ``lambda * area`` at or below this counts as a zero eigenvalue (a connected component).
 ZERO_EIGENVALUE_TOL = 1e-6
+
+#: Smallest triangle angle (degrees) that ``laplacian="intrinsic_delaunay"`` accepts. Below it
+#: the edge-flip test is decided by round-off, and libigl's flip loop was seen not to end
+#: (memory grew past 16 GB) at 4e-8 degrees; needle triangles of real scans (0.7 degrees) pass.
+MIN_INTRINSIC_DELAUNAY_ANGLE = 1e-4
 
 
 #: The keys of :attr:`Spectrum.settings`: the operator choices that made a spectrum.
@@ -365,7 +370,9 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
         Delaunay triangulation of the same surface
         (``igl.intrinsic_delaunay_cotmatrix``), whose weights are non-negative
         and robust to needle triangles. The mass matrix is built on the input
-        triangles in both cases.
+        triangles in both cases. The intrinsic Delaunay flips need triangles whose
+        smallest angle is at least ``MIN_INTRINSIC_DELAUNAY_ANGLE`` (1e-4 degrees, a
+        scale-invariant bound); a mesh with a flatter triangle is refused.
 
     Returns
     -------
@@ -374,6 +381,13 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
         ``W_ij = -(cot alpha_ij + cot beta_ij) / 2`` for each edge ``ij``.
     a : ndarray of shape (m,)
         Vertex areas, the diagonal of ``A``; ``a.sum()`` is the surface area.
+
+    Raises
+    ------
+    ValueError
+        With ``laplacian="intrinsic_delaunay"``, if a triangle has an angle below
+        ``MIN_INTRINSIC_DELAUNAY_ANGLE`` degrees (the message names the mesh, the
+        triangle and its angle).
     """
     if mass not in MASS_TYPES:
         raise ValueError(f"mass must be one of {sorted(MASS_TYPES)}, got {mass!r}")
@@ -383,11 +397,37 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     if laplacian == "cotan":
         L = igl.cotmatrix(V, F)
     else:
+        _check_flippable(mesh)
         L = igl.intrinsic_delaunay_cotmatrix(V, F)[0]
     W = sp.csr_matrix(-L)
     W = ((W + W.T) * 0.5).tocsr()  # exact symmetry; libigl's is symmetric up to round-off
     a = np.asarray(igl.massmatrix(V, F, MASS_TYPES[mass]).diagonal(), dtype=np.float64)
     return W, a
+
+
+def _smallest_angle(vertices, faces) -> tuple[float, int]:
+    """Smallest interior angle of the triangles (degrees) and its triangle's index."""
+    corners = vertices[faces]
+    smallest = np.full(faces.shape[0], np.pi)
+    for corner in range(3):
+        u = corners[:, (corner + 1) % 3] - corners[:, corner]
+        w = corners[:, (corner + 2) % 3] - corners[:, corner]
+        angle = np.arctan2(np.linalg.norm(np.cross(u, w), axis=1), np.einsum("ij,ij->i", u, w))
+        np.minimum(smallest, angle, out=smallest)
+    face = int(np.argmin(smallest))
+    return float(np.degrees(smallest[face])), face
+
+
+def _check_flippable(mesh: TriMesh) -> None:
+    """Refuse triangles too flat for the intrinsic Delaunay flips (scale-invariant)."""
+    angle, face = _smallest_angle(mesh.vertices, mesh.faces)
+    if not angle >= MIN_INTRINSIC_DELAUNAY_ANGLE:
+        raise ValueError(
+            f"{mesh.name}: laplacian='intrinsic_delaunay' needs triangles with angles of at "
+            f"least {MIN_INTRINSIC_DELAUNAY_ANGLE:g} degrees, but triangle {face} has a minimum "
+            f"angle of {angle:.3g} degrees; remove the near-degenerate triangles (e.g. collapse "
+            "their shortest edge) or use laplacian='cotan'"
+        )
 
 
 def compute_spectrum(
@@ -439,8 +479,9 @@ def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = No
     """Solve (or fetch from ``memory``, keyed by mesh content) and wrap as a Spectrum
     named ``name`` (default: the mesh's name) that records its settings."""
     solve = cached(memory, _eigenpairs, ignore=("vertices", "faces", "name"))
+    digest = None if memory is None else mesh_digest(mesh.vertices, mesh.faces)
     values, vectors, areas, scale = solve(
-        mesh_digest(mesh.vertices, mesh.faces), mesh.vertices, mesh.faces, params["n_eigs"],
+        digest, mesh.vertices, mesh.faces, params["n_eigs"],
         params["mass"], params["laplacian"], params["normalize_area"], params["solver"],
         params["on_invalid"], mesh.name,
     )
@@ -459,8 +500,7 @@ def _eigenpairs(digest, vertices, faces, n_eigs, mass, laplacian, normalize_area
     factor applied to the vertices (1.0 without area normalization).
     """
     mesh = TriMesh(vertices, faces, name)
-    with _small_pages():
-        W, a = laplace_beltrami_operators(mesh, mass=mass, laplacian=laplacian)
+    W, a = laplace_beltrami_operators(mesh, mass=mass, laplacian=laplacian)
     scale = 1.0
     if normalize_area:
         # cotangent weights are scale-invariant, areas scale with scale**2
@@ -597,9 +637,11 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
     Solves ``W phi = lambda A phi`` with ``W = -cotmatrix`` (positive
     semi-definite) and the lumped mass ``A``, for the first ``n_eigs`` pairs,
     with a shift-invert Krylov method on one sparse factorization per mesh.
-    Every result is verified (``||W phi - lambda A phi|| / ((1 + lambda)
-    ||A phi||) <= 1e-6`` per pair and ``||Phi^T A Phi - I||_max <= 1e-8``);
-    failures retry with a fallback method or raise.
+    The pencil is solved at unit area and mapped back, and every result is
+    verified with scale-invariant checks: ``||W phi - lambda A phi|| / ((1/|A| +
+    lambda) ||A phi||) <= 1e-6`` per pair (``|A|`` the total area) and
+    ``||Phi^T A Phi - I||_max <= 1e-8``; failures retry with a fallback method
+    or raise.
 
     Parameters
     ----------
