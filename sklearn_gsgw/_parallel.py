@@ -18,7 +18,7 @@ from pathlib import Path
 from joblib import Parallel, delayed, effective_n_jobs
 from threadpoolctl import threadpool_limits
 
-__all__ = ["parallel_map"]
+__all__ = ["one_blas_thread_in_caller", "parallel_map"]
 
 _POLICY_LOCK = threading.Lock()
 #: Process id in which the worker policy was applied (a forked child inherits the value).
@@ -45,7 +45,7 @@ def _apply_worker_policy() -> None:
 
 
 @contextmanager
-def _one_blas_thread_in_caller():
+def one_blas_thread_in_caller():
     """One BLAS/OpenMP thread in the calling process while any :func:`parallel_map` runs.
 
     Reference-counted under a lock: the first call to enter records the caller's limits and
@@ -187,7 +187,7 @@ def parallel_map(
     if not items:
         return []
     caller = os.getpid()
-    with _one_blas_thread_in_caller():
+    with one_blas_thread_in_caller():
         if effective_n_jobs(n_jobs) == 1:
             task = _Task(func, caller, None)
             return [task(position, item) for position, item in

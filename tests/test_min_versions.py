@@ -26,11 +26,12 @@ def test_every_core_dependency_is_pinned_to_its_floor(min_versions):
     dependencies = min_versions.declared_dependencies()
     pins = min_versions.minimum_pins(dependencies)
     assert len(pins) == len(dependencies)
-    by_name = dict(pin.split("==") for pin in pins)
+    by_name = dict(pin.split(";")[0].strip().split("==") for pin in pins)
     # the floors that the code needs (issue #13, item 1)
     assert by_name["scikit-learn"] == "1.6"  # validate_data, __sklearn_tags__
     assert by_name["pandas"] == "2.1"  # DataFrame.map
     assert by_name["numpy"] == "1.25"  # numpy.exceptions
+    assert by_name["cholespy"] == "2.0"  # the CHOLMOD backend, where wheels exist
 
 
 def test_pins_keep_extras_and_markers_and_refuse_a_missing_floor(min_versions):

@@ -109,7 +109,7 @@ def test_lbospectrum_on_threads_leaves_numpys_huge_page_advice_and_the_pools():
         before = caller_state()
         for _ in range(3):
             with joblib.parallel_config(backend="threading", n_jobs=4):
-                LBOSpectrum(n_eigs=10).transform(meshes)
+                LBOSpectrum(n_eigs=10, cache=False).transform(meshes)
             assert caller_state() == before
 
 
@@ -176,7 +176,7 @@ def test_dask_local_cluster_matches_serial():
 
     meshes = [make_icosphere(3).with_vertices(make_icosphere(3).vertices * [1.0, s, 1.0 / s])
               for s in (1.0, 0.9, 0.8, 0.7, 1.2)]
-    spectrum = LBOSpectrum(n_eigs=20, n_jobs=2)
+    spectrum = LBOSpectrum(n_eigs=20, n_jobs=2, cache=False)
     serial_spectra = LBOSpectrum(n_eigs=20).transform(meshes)
     serial_gsgw = GSGWTransformer(resolution=8, spectrum=LBOSpectrum(n_eigs=20)).fit_transform(
         meshes)

@@ -13,6 +13,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from conftest import shared_mesh_path
 
 from sklearn_gsgw import LBOSpectrum
 from sklearn_gsgw.datasets import make_icosphere
@@ -22,8 +23,6 @@ from sklearn_gsgw.spectrum import (
     _smallest_angle,
     laplace_beltrami_operators,
 )
-
-from conftest import shared_mesh_path
 
 MEMORY_LIMIT = 3 * 1024**3  # bytes of address space for the subprocess
 

@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import REAL_MESHES, shared_mesh_path
 
 from sklearn_gsgw import LBOSpectrum, solvers
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.spectrum import laplace_beltrami_operators
-
-from conftest import REAL_MESHES, shared_mesh_path
 
 SCALES = (1e-6, 1e-3, 1e3, 1e6)
 

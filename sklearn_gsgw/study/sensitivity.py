@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
+from .._parallel import one_blas_thread_in_caller
 from ..descriptors.gsgw import MixedResolutionWarning
 from ..stats.rank_capped_pca import RankCappedPCA
 from .group_tests import n_components_cap
@@ -69,7 +70,6 @@ def sensitivity_grid(spectra, y, *, resolutions=DEFAULT_SENSITIVITY_RESOLUTIONS,
     """
     from sklearn.model_selection import GridSearchCV
     from sklearn.pipeline import Pipeline
-    from threadpoolctl import threadpool_limits
 
     from ..descriptors import GSGWTransformer
     from ..stats import GroupShapeTest, WholeDataSplit, make_group_test_scorer
@@ -101,8 +101,9 @@ def sensitivity_grid(spectra, y, *, resolutions=DEFAULT_SENSITIVITY_RESOLUTIONS,
         n_jobs=n_jobs,
         error_score="raise",
     )
-    # 20 x 500 matrices: one BLAS thread beats a thread pool (0.33 s vs 0.5 s on 2 busy cores)
-    with warnings.catch_warnings(), threadpool_limits(limits=1):
+    # 20 x 500 matrices: one BLAS thread beats a thread pool; the caller's limits are
+    # restored by the last concurrent call to return (as around every batch of meshes)
+    with warnings.catch_warnings(), one_blas_thread_in_caller():
         warnings.simplefilter("ignore", MixedResolutionWarning)
         search.fit(list(spectra), y)
     cv = search.cv_results_
