@@ -11,9 +11,9 @@ Two caches:
   process.
 
 Keys never contain the mesh's name: callers pass the :func:`mesh_digest` of the mesh
-(or the :func:`file_digest` of its file) and the solver settings, so two meshes with
-identical vertices and faces share an entry, and any change of a coordinate, of the
-vertex order or of a setting gives a new one.
+(or the :func:`file_digest` of its file, with its real path) and the solver settings, so
+two in-memory meshes with identical vertices and faces share an entry, and any change of a
+coordinate, of the vertex order, of a file's bytes or of a setting gives a new one.
 """
 
 from __future__ import annotations

@@ -64,7 +64,8 @@ class MeshRepairWarning(UserWarning):
 
     The message names the mesh and what changed; the spectrum keeps the
     :class:`~sklearn_gsgw.mesh.MeshReport` as :attr:`Spectrum.repair_report`, whose
-    ``vertex_map`` maps the input vertices to the repaired mesh's.
+    ``vertex_map`` maps the input vertices to the repaired mesh's when vertices were
+    merged or removed (None when only triangles changed).
     """
 
 
@@ -129,8 +130,8 @@ class Spectrum:
         descriptor fitted on spectra solves meshes it is later given with these.
     repair_report : MeshReport or None, keyword-only
         What ``on_invalid="repair"`` changed in the input mesh before the solve (its
-        ``vertex_map`` maps the input vertices to those of :attr:`mesh`); None when
-        the mesh was used as given.
+        ``vertex_map`` maps the input vertices to those of :attr:`mesh`, or is None when
+        only triangles were removed or reoriented); None when the mesh was used as given.
     """
 
     eigenvalues: np.ndarray
@@ -331,6 +332,7 @@ class SpectrumSummary:
             raise ValueError(
                 f"{self.name}: cannot truncate a summary of {self.n_eigs} eigenpairs to {k!r}"
             )
+        k = int(k)
         if k == self.n_eigs:
             return self
         return replace(self, eigenvalues=self.eigenvalues[:k],
@@ -559,10 +561,13 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
 
 
 def _repair_message(name: str, report) -> str:
-    return (f"{name}: the mesh was repaired before its spectrum was computed: "
-            f"{report.repair_summary()} (now {report.n_vertices} vertices, {report.n_faces} "
-            "triangles); Spectrum.repair_report.vertex_map maps the input vertices to the "
-            "repaired ones")
+    message = (f"{name}: the mesh was repaired before its spectrum was computed: "
+               f"{report.repair_summary()} (now {report.n_vertices} vertices, "
+               f"{report.n_faces} triangles)")
+    if report.vertex_map is None:
+        return message + "; its vertices are unchanged"
+    return message + ("; Spectrum.repair_report.vertex_map maps the input vertices to the "
+                      "repaired ones")
 
 
 def _renamed(spectrum: Spectrum, name: str) -> Spectrum:

@@ -191,3 +191,14 @@ def test_pattern_folder_names_the_mesh_files_it_does_not_load(tmp_path):
     assert table["subject"].tolist() == ["1"]
     assert table.attrs["notes"] == [
         f"1 mesh file(s) under {root} do not match the pattern and were not loaded: 2-lun-R.iv"]
+
+
+def test_select_meshes_matches_bones_in_any_case_on_both_sides():
+    """A hand-built table with capitalized bone names: selecting in lower case finds them
+    (before, only the requested names were lower-cased)."""
+    table = pd.DataFrame({"subject": ["a", "b", "c"], "side": ["R", "R", "L"],
+                          "bone": ["Cap", "Ulna", "cap"], "mesh": ["x", "y", "z"]})
+    assert select_meshes(table, bones="cap")["mesh"].tolist() == ["x", "z"]
+    assert select_meshes(table, bones=["ULNA"])["bone"].tolist() == ["Ulna"]
+    with pytest.raises(ValueError, match="the bones present are Cap, Ulna, cap"):
+        select_meshes(table, bones="lun")

@@ -494,3 +494,18 @@ def test_descriptors_streaming_meshes_reuse_cached_spectra(monkeypatch):
                                HKS().fit_transform(LBOSpectrum(n_eigs=10).transform(meshes)),
                                rtol=1e-12)
     assert counter.calls == 4
+
+
+def test_repair_warning_of_a_reoriented_mesh_says_its_vertices_are_unchanged():
+    """Only triangles reoriented: no vertex_map, and the warning does not point to one."""
+    sphere = make_icosphere(3)
+    faces = sphere.faces.copy()
+    faces[::2] = faces[::2, ::-1]
+    lbo = LBOSpectrum(n_eigs=6, on_invalid="repair", cache=False)
+    with pytest.warns(MeshRepairWarning) as record:
+        spectrum = lbo.transform([TriMesh(sphere.vertices, faces, "flipped")])[0]
+    message = next(str(w.message) for w in record if w.category is MeshRepairWarning)
+    assert "triangles reoriented" in message and message.endswith("its vertices are unchanged")
+    assert spectrum.repair_report.vertex_map is None
+    np.testing.assert_allclose(spectrum.eigenvalues, compute_spectrum(sphere, 6).eigenvalues,
+                               rtol=1e-8, atol=1e-10)

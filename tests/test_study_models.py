@@ -1,9 +1,5 @@
 """The study's models beyond one-way MANOVA (issue 12 item 5): covariates, PERMANOVA on the
 descriptor matrix without PCA, and pairwise tables with three or more groups.
-
-These tests use ``GroupShapeTest(test=...)``, ``fit(X, y, covariates=...)``, ``pairwise_``,
-``z_`` and ``r2_`` of the statistics package; they fail on a tree whose ``GroupShapeTest``
-predates that API.
 """
 
 from __future__ import annotations
@@ -111,3 +107,15 @@ def test_cli_covariates_and_permanova(table, tmp_path, capsys):
     results = pd.read_csv(out / "results.csv")
     assert results["manova_p"].isna().all() and results["permutation_p"].notna().all()
     assert "sensitivity grid skipped: it is a one-way MANOVA grid" in text
+
+
+def test_a_categorical_covariate_counts_its_encoded_columns_in_the_pca_cap(table):
+    """A covariate of 3 levels takes 2 columns: n - g - c = 9 - 2 - 2 = 5 components (the
+    study capped at 6 by counting names, and the test then refused 6 features)."""
+    subjects = sorted(table["subject"].unique())
+    site = {s: ("A", "B", "C")[i % 3] for i, s in enumerate(subjects)}
+    with_site = table.assign(site=table["subject"].map(site))
+    result = run_study(with_site, "sex", covariates=["site"], **{**FAST, "n_components": 6})
+    gps = result.results.query("descriptor == 'gps'")
+    assert (gps["n_components"] == 5).all() and gps["manova_p"].notna().all()
+    assert gps["note"].str.contains("capped at 5").all()

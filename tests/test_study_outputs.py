@@ -190,3 +190,25 @@ def test_a_subject_with_two_meshes_of_one_bone_side_is_an_error(table):
     with pytest.raises(ValueError, match=rf"1 \(subject/side/bone\) have several rows: "
                                          rf"{first['subject']}/{first['side']}/{first['bone']}"):
         run_study(twice, **FAST)
+
+
+def test_the_grid_is_skipped_when_skipping_leaves_a_group_of_one(table):
+    """The sensitivity bone-side loses a mesh under on_error="skip" so that one group has a
+    single subject: the grid is skipped with a note (it raised inside GridSearchCV before)."""
+    rows = table.query("side == 'R' and bone == 'ham'").sort_values("subject")
+    first = rows.index[rows["sex"] == rows["sex"].iloc[0]][:2]
+    bad = table.copy()
+    for i in first:  # two of the three members of one group: that group keeps one subject
+        mesh = bad.loc[i, "mesh"]
+        vertices = mesh.vertices.copy()
+        vertices[0, 0] = np.nan
+        bad.at[i, "mesh"] = (vertices, mesh.faces)
+    options = {**FAST, "sensitivity": ("R", "ham"), "sensitivity_resolutions": (3, 4),
+               "sensitivity_n_eigs": (4, 8)}
+    result = run_study(bad, on_error="skip", **options)
+    assert result.sensitivity is None
+    assert any(note.startswith("sensitivity grid skipped: after leaving out the meshes")
+               and "not two or more groups of at least 2" in note for note in result.notes)
+    hit = result.results.query("side == 'R' and bone == 'ham'")
+    assert hit["manova_p"].isna().all() and hit["note"].str.startswith("not tested").all()
+    assert len(result.skipped) == 2

@@ -44,12 +44,15 @@ def select_meshes(table: pd.DataFrame, *, sides=None, bones=None) -> pd.DataFram
         if values is None:
             continue
         wanted = [normalize(v) for v in _names(values)]
-        present = list(dict.fromkeys(table[column].astype(str)))
-        unknown = [v for v in wanted if v not in present]
+        names = table[column].astype(str)
+        if column == "bone":  # any case on both sides
+            names = names.str.lower()
+        unknown = [v for v in wanted if v not in set(names)]
         if unknown or not wanted:
+            present = list(dict.fromkeys(table[column].astype(str)))
             raise ValueError(f"unknown {column}(s) {_listing(unknown) or repr(values)}; the "
                              f"{column}s present are {_listing(present)}")
-        keep &= table[column].astype(str).isin(wanted)
+        keep &= names.isin(wanted)
     selected = table[keep].reset_index(drop=True)
     selected.attrs = dict(table.attrs)
     return selected

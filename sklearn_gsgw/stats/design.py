@@ -221,6 +221,7 @@ def build_design(codes: np.ndarray, n_groups: int, covariates: Covariates, *,
     return design
 
 
-def model_formula(covariate_names) -> str:
-    """``"shape ~ age + height + group"`` (the group term is tested after the covariates)."""
-    return "shape ~ " + " + ".join([*covariate_names, "group"])
+def model_formula(covariate_names, group: str = "group") -> str:
+    """``"shape ~ age + height + group"`` (the group term, named ``group``, is tested after
+    the covariates)."""
+    return "shape ~ " + " + ".join([*map(str, covariate_names), str(group)])

@@ -114,7 +114,14 @@ def _freedman_lane_eigenvalues(U, design, permutations):
     B = np.einsum("bnq,np->bqp", design.group[permutations], U)
     gram = np.eye(A.shape[1]) - A @ A.transpose(0, 2, 1)
     cross = B @ A.transpose(0, 2, 1)  # (b, q, k0)
-    K = B @ B.transpose(0, 2, 1) + cross @ np.linalg.solve(gram, cross.transpose(0, 2, 1))
+    try:
+        coupled = np.linalg.solve(gram, cross.transpose(0, 2, 1))
+    except np.linalg.LinAlgError:
+        # a permuted reduced design that spans a direction of the data exactly (possible
+        # when p = n - g - c): that direction has no residual, and the statistic is that of
+        # the others (the pseudo-inverse leaves it out)
+        coupled = np.linalg.pinv(gram, hermitian=True) @ cross.transpose(0, 2, 1)
+    K = B @ B.transpose(0, 2, 1) + cross @ coupled
     theta = K[:, :, 0] if K.shape[1] == 1 else np.linalg.eigvalsh(K)
     return theta, 1.0 - theta
 

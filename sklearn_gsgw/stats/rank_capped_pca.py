@@ -33,8 +33,8 @@ class RankCappedPCA(ClassNamePrefixFeaturesOutMixin, TransformerMixin, BaseEstim
       :class:`~sklearn_gsgw.stats.GroupShapeTest`'s own rank check).
     - **Scale.** The singular values of a GSGW matrix decay over 13 orders of magnitude
       within 18 components. MANOVA is affine invariant, so this does not change any
-      statistic, and :class:`~sklearn_gsgw.stats.GroupShapeTest` hands statsmodels a
-      whitened basis for that reason. The scores here are whitened too
+      statistic, and :class:`~sklearn_gsgw.stats.GroupShapeTest` computes its tables in
+      a whitened basis for that reason. The scores here are whitened too
       (``whiten=True``, as ``PCA(whiten=True)``), so the study's PCA tables are on one
       scale.
 

@@ -7,6 +7,8 @@ import zlib
 import numpy as np
 import pandas as pd
 
+from ..stats.design import encode_covariates
+from ..stats.design import model_formula as _formula
 from ..stats.rank_capped_pca import RankCappedPCA
 from .names import bone_label, ordered_bones, ordered_sides, side_label
 
@@ -20,13 +22,29 @@ MIN_GROUP_SIZE = 2
 
 
 def model_formula(group_column: str, covariates=()) -> str:
-    """The model of every test, ``"shape ~ age + height + group"`` style."""
-    return "shape ~ " + " + ".join([*map(str, covariates), str(group_column)])
+    """The model of every test, ``"shape ~ age + height + sex"``, with the study's group
+    column as the group term."""
+    return _formula(covariates, group=group_column)
+
+
+def _covariate_columns(meta, rows, covariates) -> tuple[int, str]:
+    """Encoded covariate columns of one bone-side (a categorical covariate of L levels
+    takes L - 1), or 0 and the reason it cannot be tested (e.g. constant there)."""
+    if not covariates:
+        return 0, ""
+    try:
+        encoded = encode_covariates(meta.iloc[rows][list(covariates)].reset_index(drop=True),
+                                    len(rows))
+    except ValueError as exc:
+        return 0, f"not tested: {exc}"
+    return encoded.n_columns, ""
 
 
 def n_components_cap(n_components, n_samples, n_groups, n_features=None, n_covariates=0,
                      group_counts=None):
     """PCA size allowed by the test: Wilks needs p <= n - g - c (< n); PCA needs p <= features.
+
+    ``c`` counts encoded covariate columns: a categorical covariate of L levels takes L - 1.
 
     With three or more groups the pairwise tests (two groups each) need
     ``p <= n_i + n_j - 2 - c`` too, for the smallest pair of ``group_counts``.
@@ -86,18 +104,19 @@ def plan_tests(meta, features, group_column, n_components, *, covariates=(), tes
             rows = subject_rows(meta, side, bone)
             y = meta[group_column].to_numpy()[rows]
             labels, counts = np.unique(y, return_counts=True)
-            why = _untestable(labels, counts, len(rows), len(covariates))
+            n_covariates, why = _covariate_columns(meta, rows, covariates)
+            why = why or _untestable(labels, counts, len(rows), n_covariates)
             sizes = ";".join(f"{a}:{c}" for a, c in zip(labels, counts, strict=True))
             for key, X in features.items():
                 note, k = why, 0
                 if not why and test == "manova":
                     k = n_components_cap(n_components, len(rows), len(labels), X.shape[1],
-                                         len(covariates), counts)
+                                         n_covariates, counts)
                     if k < n_components:
                         pair = (f", smallest pair of groups {np.sort(counts)[:2].sum()}"
                                 if len(labels) >= 3 else "")
                         note = (f"PCA components capped at {k} (n - g - c = "
-                                f"{len(rows) - len(labels) - len(covariates)}{pair}, "
+                                f"{len(rows) - len(labels) - n_covariates}{pair}, "
                                 f"{X.shape[1]} features)")
                 plan.append(dict(side=side, bone=bone, descriptor=key, rows=rows, y=y,
                                  n_groups=len(labels), group_sizes=sizes, n_components=k,
@@ -106,38 +125,27 @@ def plan_tests(meta, features, group_column, n_components, *, covariates=(), tes
     return plan
 
 
-def _group_test(statistic, n_permutations, random_state, test, metric, with_covariates):
-    from ..stats import GroupShapeTest
-
-    options = dict(statistic=statistic, n_permutations=n_permutations,
-                   random_state=random_state)
-    if test != "manova" or with_covariates:  # the models of GroupShapeTest's test= API
-        options.update(test=test, metric=metric)
-    return GroupShapeTest(**options)
-
-
 def run_test(task):
     """Run one planned test; returns a dict of its outcomes (see ``StudyResult.results``)."""
+    from ..stats import GroupShapeTest
+
     X, y, covariates, params = task
-    test = _group_test(params["statistic"], params["n_permutations"], params["random_state"],
-                       params["test"], params["metric"], covariates is not None)
+    test = GroupShapeTest(test=params["test"], metric=params["metric"],
+                          statistic=params["statistic"], n_permutations=params["n_permutations"],
+                          random_state=params["random_state"])
     outcome = dict(n_components=0, rank=None)
     if params["test"] == "manova":
         pca = RankCappedPCA(n_components=params["n_components"])
         X = pca.fit_transform(X)
         outcome.update(n_components=pca.n_components_, rank=pca.rank_)
-    if covariates is None:
-        test.fit(X, y)
-    else:
-        test.fit(X, y, covariates=covariates)
-    manova = getattr(test, "manova_", True) is not None  # PERMANOVA has no parametric p
+    test.fit(X, y, covariates=covariates)
     outcome.update(
         statistic=float(test.statistic_),
-        manova_p=float(test.pvalue_) if manova else np.nan,
+        manova_p=np.nan if test.manova_ is None else float(test.pvalue_),  # PERMANOVA: none
         permutation_p=float(test.permutation_pvalue_),
-        z=float(getattr(test, "z_", np.nan)),
-        r2=np.nan if getattr(test, "r2_", None) is None else float(test.r2_),
-        pairwise=getattr(test, "pairwise_", None))
+        z=float(test.z_),
+        r2=np.nan if test.r2_ is None else float(test.r2_),
+        pairwise=test.pairwise_)
     return outcome
 
 

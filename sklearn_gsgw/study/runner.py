@@ -145,24 +145,31 @@ def _check_sensitivity(sensitivity, meta, group_column, n_eigs, resolutions, gri
         grid_n_eigs = default_sensitivity_n_eigs(n_eigs)
     grid_n_eigs = [_check_positive_int("sensitivity n_eigs", k, MIN_GRID_N_EIGS)
                    for k in grid_n_eigs]
-    side, bone = sensitivity
-    y = meta.loc[(meta["side"] == side) & (meta["bone"] == bone), group_column]
-    counts = y.value_counts()
     why = ""
     if test != "manova" or covariates:
         why = "it is a one-way MANOVA grid, and this study's model is " \
               f"{model_formula(group_column, covariates)} ({test})"
     elif not grid_n_eigs:
         why = f"it needs at least {MIN_GRID_N_EIGS} eigenvalues (n_eigs = {n_eigs})"
-    elif y.empty:
-        why = f"no meshes for side {side!r}, bone {bone!r}"
-    elif len(counts) < 2 or counts.min() < 2:
-        why = (f"{side_label(side)}, {bone_label(bone)} has group sizes "
-               f"{counts.to_dict()}, not two or more groups of at least 2")
+    else:
+        why = _grid_groups_problem(sensitivity, meta, group_column)
     if why:
         notes.append(f"sensitivity grid skipped: {why}")
         return None, None, None
     return sensitivity, resolutions, grid_n_eigs
+
+
+def _grid_groups_problem(sensitivity, meta, group_column) -> str:
+    """Why the groups of the sensitivity bone-side cannot be tested, or ""."""
+    side, bone = sensitivity
+    y = meta.loc[(meta["side"] == side) & (meta["bone"] == bone), group_column]
+    counts = y.value_counts()
+    if y.empty:
+        return f"no meshes for side {side!r}, bone {bone!r}"
+    if len(counts) < 2 or counts.min() < 2:
+        return (f"{side_label(side)}, {bone_label(bone)} has group sizes "
+                f"{counts.to_dict()}, not two or more groups of at least 2")
+    return ""
 
 
 def run_study(
@@ -196,7 +203,7 @@ def run_study(
     :class:`~sklearn_gsgw.stats.GroupShapeTest`:
 
     - ``test="manova"``: the matrix goes through ``RankCappedPCA(n_components)``
-      (capped at ``n - g - c`` for g groups and c covariates, and at the numerical
+      (capped at ``n - g - c`` for g groups and c encoded covariate columns, and at the numerical
       rank, with a note), then the MANOVA (MANCOVA with covariates) p-value and the
       permutation p-value (label permutation; Freedman-Lane with covariates);
     - ``test="permanova"``: PERMANOVA on the Euclidean distances of the descriptor
@@ -325,10 +332,12 @@ def run_study(
     table = table.iloc[used].reset_index(drop=True)
     spectra = [spectra[i] for i in used]
     meta = table.drop(columns=["mesh"])
-    if sensitivity is not None and not len(subject_rows(meta, *sensitivity)):
-        notes.append(f"sensitivity grid skipped: every mesh of side {sensitivity[0]!r}, "
-                     f"bone {sensitivity[1]!r} was skipped")
-        sensitivity = None
+    if sensitivity is not None and len(skipped):
+        why = _grid_groups_problem(sensitivity, meta, group_column)
+        if why:
+            notes.append(f"sensitivity grid skipped: after leaving out the meshes that could "
+                         f"not be read or solved, {why}")
+            sensitivity = None
     example_row = int(subject_rows(meta, *sensitivity)[0]) if sensitivity else 0
     example = example_spectrum(lbo, spectra, meshes, example_row, keep_all=keep_all)
     t0 = lap("spectra", t0)

@@ -44,8 +44,8 @@ def sensitivity_grid(spectra, y, *, resolutions=DEFAULT_SENSITIVITY_RESOLUTIONS,
 
     Parameters
     ----------
-    spectra : list of Spectrum
-        With at least ``max(n_eigs)`` eigenpairs each.
+    spectra : list of Spectrum or SpectrumSummary
+        With at least ``max(n_eigs)`` eigenpairs each (the study passes summaries).
     y : array-like of shape (n,)
         Group labels.
     resolutions : sequence of int, default=(5, 10, 15, 20, 25, 30)

@@ -79,7 +79,9 @@ def study_spectra(lbo, meshes, *, keep_all, on_error):
         The message of each mesh that cannot be read or solved, else None.
     """
     lbo.fit(meshes)
-    worker = clone(lbo).set_params(n_jobs=1, verbose=0)
+    # no in-memory spectrum cache in the workers: they return O(k) summaries, and a cache
+    # would keep every full spectrum alive beside them (up to its bound, per process)
+    worker = clone(lbo).set_params(n_jobs=1, verbose=0, cache=False)
     task = partial(_spectrum_or_error, lbo=worker, keep_all=keep_all, on_error=on_error)
     outcomes = parallel_map(task, list(enumerate(meshes)), n_jobs=lbo.n_jobs,
                             verbose=lbo.verbose, desc="LBO spectra")
