@@ -11,7 +11,6 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
 import sklearn_gsgw.spectrum as spectrum_module
-from sklearn_gsgw._cache import spectrum_cache
 from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.descriptors import (
     HKS,
@@ -31,13 +30,6 @@ ALL = [GSGWTransformer, GPSEmbedding, ShapeDNA, CShapeDNA, HKS, WKS, SIHKS]
 # parameters that fit short spectra (12 eigenpairs give cShape-DNA 6 distinct frequencies)
 SMALL = {CShapeDNA: {"n_frequencies": 4}}
 
-
-@pytest.fixture(autouse=True)
-def _empty_spectrum_cache():
-    """Each test starts with an empty in-memory spectrum cache (solve counts)."""
-    spectrum_cache.clear()
-    yield
-    spectrum_cache.clear()
 
 
 @pytest.fixture(scope="module")

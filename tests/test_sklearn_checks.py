@@ -130,12 +130,6 @@ def _name(estimator) -> str:
     return type(estimator).__name__
 
 
-@pytest.fixture(autouse=True)
-def _empty_spectrum_cache():
-    spectrum_cache.clear()
-    yield
-    spectrum_cache.clear()
-
 
 @pytest.fixture(scope="module")
 def meshes():

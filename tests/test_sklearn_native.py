@@ -44,12 +44,6 @@ DESCRIPTOR_CLASSES = [GSGWTransformer, GPSEmbedding, ShapeDNA, CShapeDNA, HKS, W
 SMALL = {CShapeDNA: {"n_frequencies": 4}}
 
 
-@pytest.fixture(autouse=True)
-def _empty_spectrum_cache():
-    spectrum_cache.clear()
-    yield
-    spectrum_cache.clear()
-
 
 class SolveCounter:
     """Counts the calls of the eigen-solver entry point (monkeypatched in the spectrum module)."""
