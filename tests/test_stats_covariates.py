@@ -207,10 +207,15 @@ def test_pairwise_table_repeats_the_test_on_each_pair_and_applies_holm():
         ("ctrl", "inj", 9, 10), ("ctrl", "op", 9, 11), ("inj", "op", 10, 11)]
     for row in table.itertuples():
         keep = np.isin(y, [row.group_1, row.group_2])
-        pair = GroupShapeTest(n_permutations=99).fit(X[keep], y[keep],
-                                                     covariates=covariates[["age"]][keep])
+        pair = GroupShapeTest(n_permutations=1999, random_state=1).fit(
+            X[keep], y[keep], covariates=covariates[["age"]][keep])
         assert row.statistic == pytest.approx(pair.statistic_, rel=1e-10)
-        assert 1 / 100 <= row.permutation_pvalue <= 1
+        # a permutation p of 99 draws, (1 + count) / 100, within Monte-Carlo error of the
+        # same pair's test with 1,999 other draws
+        assert row.permutation_pvalue * 100 == pytest.approx(round(row.permutation_pvalue * 100))
+        p = pair.permutation_pvalue_
+        error = 4 * np.sqrt(p * (1 - p) * (1 / 100 + 1 / 2000)) + 0.01
+        assert abs(row.permutation_pvalue - p) <= error
     np.testing.assert_allclose(table["holm_pvalue"],
                                multipletests(table["permutation_pvalue"], method="holm")[1])
     assert GroupShapeTest(n_permutations=9).fit(X[y != "op"], y[y != "op"]).pairwise_ is None
