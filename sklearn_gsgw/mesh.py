@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -354,14 +355,6 @@ class _FaceGeometry:
         return float(self.doubled_areas.sum() / 2.0) * self.scale * self.scale
 
 
-def _edge_counts(faces: np.ndarray, m: int):
-    """Unique undirected edges (as keys a*m+b, a<b) and how many triangles use each."""
-    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    edges.sort(axis=1)
-    keys = edges[:, 0] * np.int64(m) + edges[:, 1]
-    return np.unique(keys, return_counts=True)
-
-
 class _HalfEdges:
     """The 3n directed edges ``tail -> head`` of n triangles, grouped by undirected edge.
 
@@ -407,6 +400,7 @@ class _HalfEdges:
         vertex_of_label[labels] = self.tails
         return np.bincount(vertex_of_label, minlength=m)
 
+    @cached_property
     def orientation(self):
         """Consistent orientation through the manifold edges, by the orientation double
         cover: node f (triangle f as given) and node n + f (f flipped); across an edge
@@ -433,7 +427,7 @@ def _orientation_problems(half: _HalfEdges) -> tuple[int, int]:
     """``(inconsistent, non_orientable)``: the fewest triangles whose flip makes each
     orientable component consistently oriented, and the number of components that
     cannot be oriented at all."""
-    flip, component, orientable = half.orientation()
+    flip, component, orientable = half.orientation
     size = np.bincount(component, minlength=len(orientable))
     n_flipped = np.bincount(component, weights=flip, minlength=len(orientable))
     fewest = np.minimum(n_flipped, size - n_flipped)
@@ -445,7 +439,7 @@ def _orientation_flips(vertices: np.ndarray, faces: np.ndarray,
     """Which triangles to flip for a consistent orientation: outward (positive signed
     volume) for a closed component, with the fewest flips for an open one. Triangles of
     non-orientable components are left as they are."""
-    flip, component, orientable = half.orientation()
+    flip, component, orientable = half.orientation
     k = len(orientable)
     size = np.bincount(component, minlength=k)
     n_flipped = np.bincount(component, weights=flip, minlength=k)
@@ -491,14 +485,13 @@ def enclosed_volume(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh")
         triangle of a sphere gives nearly 0).
     """
     faces = np.asarray(faces, dtype=np.int64)
-    _, counts = _edge_counts(faces, len(vertices))
-    n_open = int(np.count_nonzero(counts != 2))
+    half = _HalfEdges(faces, len(vertices))
+    n_open = int(np.count_nonzero(half.uses != 2))
     if n_open:
         raise ValueError(
             f"{name}: the mesh is not closed ({n_open} edges not shared by exactly two "
             "triangles), so it encloses no volume"
         )
-    half = _HalfEdges(faces, len(vertices))
     n_same = int(np.count_nonzero(half.same_direction))
     if n_same:
         raise ValueError(
