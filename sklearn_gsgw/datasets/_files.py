@@ -9,7 +9,19 @@ from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["link_problem", "read_csv_file"]
+__all__ = ["link_problem", "listing", "read_csv_file"]
+
+#: Items named in one error message before the rest are only counted.
+MAX_LISTED = 20
+
+
+def listing(items) -> str:
+    """Comma-separated list of at most :data:`MAX_LISTED` items, with a count of the rest."""
+    items = [str(item) for item in items]
+    shown = ", ".join(items[:MAX_LISTED])
+    if len(items) > MAX_LISTED:
+        shown += f", ... ({len(items) - MAX_LISTED} more)"
+    return shown
 
 
 def read_csv_file(path, what: str, **options) -> pd.DataFrame:

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from ._files import link_problem, read_csv_file
+from ._files import link_problem, listing, read_csv_file
 from .cohort import COHORT_COLUMNS
-from .wrist import _finish_table, _listing, _normalize_side
+from .wrist import _finish_table, _normalize_side
 
 __all__ = ["MANIFEST_COLUMNS", "load_manifest"]
 
@@ -42,18 +42,18 @@ def _check_rows(table: pd.DataFrame, name: str) -> None:
     empty = table[list(MANIFEST_COLUMNS)].isna().any(axis=1)
     if empty.any():
         raise ValueError(f"{name}: {int(empty.sum())} row(s) without a path, subject, bone or "
-                         f"side, on line(s) {_listing(line[empty.to_numpy()])}")
+                         f"side, on line(s) {listing(line[empty.to_numpy()])}")
     bad = ~table["side"].isin(["L", "R"])
     if bad.any():
         shown = [f"line {n} ({v!r})" for n, v in zip(line[bad.to_numpy()],
                                                       table.loc[bad, "side"], strict=True)]
         raise ValueError(f"{name}: {int(bad.sum())} side(s) that are neither left nor right "
-                         f"(L/R/left/right): {_listing(shown)}")
+                         f"(L/R/left/right): {listing(shown)}")
     keys = ["subject", "side", "bone"]
     repeated = table.duplicated(keys, keep=False)
     if repeated.any():
         raise ValueError(f"{name}: {int(repeated.sum())} rows give the same (subject, side, "
-                         f"bone): line(s) {_listing(line[repeated.to_numpy()])}")
+                         f"bone): line(s) {listing(line[repeated.to_numpy()])}")
 
 
 def _check_files(table: pd.DataFrame, name: str) -> None:
@@ -67,7 +67,7 @@ def _check_files(table: pd.DataFrame, name: str) -> None:
             problems.append(f"line {n}: {path} ({problem or 'no such file'})")
     if problems:
         raise ValueError(f"{name}: {len(problems)} listed mesh file(s) cannot be opened: "
-                         f"{_listing(problems)}")
+                         f"{listing(problems)}")
 
 
 def load_manifest(path, metadata=None) -> pd.DataFrame:

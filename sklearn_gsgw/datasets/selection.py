@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from .wrist import _listing, _normalize_side
+from ._files import listing
+from .wrist import _normalize_side
 
 __all__ = ["select_meshes"]
 
@@ -50,8 +51,8 @@ def select_meshes(table: pd.DataFrame, *, sides=None, bones=None) -> pd.DataFram
         unknown = [v for v in wanted if v not in set(names)]
         if unknown or not wanted:
             present = list(dict.fromkeys(table[column].astype(str)))
-            raise ValueError(f"unknown {column}(s) {_listing(unknown) or repr(values)}; the "
-                             f"{column}s present are {_listing(present)}")
+            raise ValueError(f"unknown {column}(s) {listing(unknown) or repr(values)}; the "
+                             f"{column}s present are {listing(present)}")
         keep &= names.isin(wanted)
     selected = table[keep].reset_index(drop=True)
     selected.attrs = dict(table.attrs)

@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..io import SUPPORTED_FORMATS
-from ._files import link_problem, links_under, read_csv_file
+from ._files import link_problem, links_under, listing, read_csv_file
 from .cohort import ALL_BONES, COHORT_COLUMNS, _sorted_table
 
 __all__ = ["load_mesh_folder", "load_wrist_database", "read_metadata"]
@@ -28,17 +28,7 @@ _SIDE_FOLDERS = {"L": "LeftIV", "R": "RightIV"}
 _WRIST_FILE = re.compile(r"(?P<subject>\d{5})_(?P<bone>[A-Za-z0-9]+)_(?P<side>[LR])\.iv",
                          re.IGNORECASE)
 _SIDE_WORDS = {"l": "L", "left": "L", "r": "R", "right": "R"}
-_MAX_LISTED = 20
 _MESH_SUFFIXES = tuple(SUPPORTED_FORMATS)
-
-
-def _listing(items) -> str:
-    """Comma-separated list of at most _MAX_LISTED items, with a count of the rest."""
-    items = [str(item) for item in items]
-    shown = ", ".join(items[:_MAX_LISTED])
-    if len(items) > _MAX_LISTED:
-        shown += f", ... ({len(items) - _MAX_LISTED} more)"
-    return shown
 
 
 def _check_root(root) -> Path:
@@ -122,7 +112,7 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
     subjects = [p.name for p in entries if p.is_dir() and _SUBJECT_FOLDER.fullmatch(p.name)
                 and not link_problem(p, root)]
     if not subjects and not refused:
-        found = _listing(p.name for p in entries) or "nothing"
+        found = listing(p.name for p in entries) or "nothing"
         raise ValueError(f"{root}: no subject folders (five-digit names such as 14819) in the "
                          f"database folder; found: {found}")
     records, unparsed, mismatched, absent = [], [], [], {side: [] for side in sorted(sides)}
@@ -157,18 +147,18 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
                                     "path": str(file)})
     if refused:
         raise ValueError(f"{root}: {len(refused)} link(s) not followed (the data must lie "
-                         f"inside the database folder): {_listing(refused)}")
+                         f"inside the database folder): {listing(refused)}")
     if all(len(missing) == len(subjects) for missing in absent.values()):
         wanted = " or ".join(f"{_SIDE_FOLDERS[s]}/" for s in sorted(sides))
         raise ValueError(f"{root}: no subject folder has a side folder {wanted}; "
-                         f"subjects: {_listing(subjects)}")
+                         f"subjects: {listing(subjects)}")
     if unparsed:
         raise ValueError(
             f"{root}: {len(unparsed)} file name(s) do not parse as <subject>_<bone>_<L|R>.iv "
-            f"with a bone code of {list(ALL_BONES)}: {_listing(unparsed)}")
+            f"with a bone code of {list(ALL_BONES)}: {listing(unparsed)}")
     if mismatched:
         raise ValueError(f"{root}: {len(mismatched)} file(s) disagree with their folders: "
-                         f"{_listing(mismatched)}")
+                         f"{listing(mismatched)}")
     if not records:
         raise ValueError(f"{root}: no mesh files of the requested bones and sides")
     table = _finish_table(root, pd.DataFrame.from_records(records), metadata, id_width=5)
@@ -185,7 +175,7 @@ def _absent_side_notes(absent: dict, n_subjects: int) -> list[str]:
                          "folder")
         elif subjects:
             notes.append(f"side {side}: {len(subjects)} subject(s) have no "
-                         f"{_SIDE_FOLDERS[side]}/ folder: {_listing(subjects)}")
+                         f"{_SIDE_FOLDERS[side]}/ folder: {listing(subjects)}")
     return notes
 
 
@@ -282,13 +272,13 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
             records.append(fields)
     if refused:
         raise ValueError(f"{root}: {len(refused)} link(s) not followed (the data must lie "
-                         f"inside the folder): {_listing(refused)}")
+                         f"inside the folder): {listing(refused)}")
     if strict and unmatched:
         raise ValueError(f"{root}: {len(unmatched)} file name(s) do not match pattern "
-                         f"{regex.pattern!r}: {_listing(unmatched)}")
+                         f"{regex.pattern!r}: {listing(unmatched)}")
     if bad_sides:
         raise ValueError(f"{root}: {len(bad_sides)} file(s) with a side that is neither left "
-                         f"nor right (L/R): {_listing(bad_sides)}")
+                         f"nor right (L/R): {listing(bad_sides)}")
     if not records:
         raise ValueError(f"{root}: no file matching {glob!r} has a name matching pattern "
                          f"{regex.pattern!r} (with the requested bones and sides)")
@@ -299,13 +289,13 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
     if len(duplicated):
         names = [Path(p).relative_to(root).as_posix() for p in duplicated.path]
         raise ValueError(f"{root}: {len(duplicated)} files give the same (subject, side, bone"
-                         f"{', ...' if len(keys) > 3 else ''}) row: {_listing(names)}")
+                         f"{', ...' if len(keys) > 3 else ''}) row: {listing(names)}")
     widths = {len(s) for s in table["subject"]}
     width = widths.pop() if len(widths) == 1 and table["subject"].str.isdigit().all() else None
     table = _finish_table(root, table, metadata, id_width=width)
     table.attrs["notes"] = [] if not ignored else [
         f"{len(ignored)} mesh file(s) under {root} do not match the pattern and were not "
-        f"loaded: {_listing(ignored)}"]
+        f"loaded: {listing(ignored)}"]
     return table
 
 
@@ -356,7 +346,7 @@ def read_metadata(metadata, *, id_width: int | None = 5) -> pd.DataFrame:
     ids = ids.map(lambda value: _normalize_id(value, id_width))
     repeated = sorted(set(ids[ids.duplicated()]))
     if repeated:
-        raise ValueError(f"{name}: subject IDs listed more than once: {_listing(repeated)}")
+        raise ValueError(f"{name}: subject IDs listed more than once: {listing(repeated)}")
     table.insert(0, "subject", ids.to_numpy())
     return table.reset_index(drop=True)
 
@@ -393,6 +383,6 @@ def _finish_table(root, table: pd.DataFrame, metadata, *, id_width) -> pd.DataFr
         absent = sorted(set(table["subject"]) - set(meta["subject"]))
         if absent:
             raise ValueError(f"{root}: {len(absent)} subject(s) missing from the metadata: "
-                             f"{_listing(absent)}")
+                             f"{listing(absent)}")
         table = table.merge(meta, on="subject", how="left", validate="many_to_one")
     return _sorted_table(table)

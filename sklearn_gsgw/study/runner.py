@@ -19,6 +19,7 @@ import pandas as pd
 
 from .._parallel import parallel_map
 from .._version import __version__
+from ..datasets._files import listing
 from .features import check_descriptors, descriptor_estimator, descriptor_matrices
 from .group_tests import (
     TESTS,
@@ -47,14 +48,6 @@ __all__ = ["ON_ERROR", "run_study"]
 
 #: ``run_study(on_error=...)``: stop at the first bad mesh, or leave it out and list it.
 ON_ERROR = ("fail", "skip")
-_MAX_LISTED = 20
-
-
-def _listing(items) -> str:
-    items = [str(item) for item in items]
-    shown = ", ".join(items[:_MAX_LISTED])
-    return shown + (f", ... ({len(items) - _MAX_LISTED} more)" if len(items) > _MAX_LISTED
-                    else "")
 
 
 def _vertex_count_spread(meta, spectra) -> float:
@@ -78,7 +71,7 @@ def _validate_table(table, group_column, covariates):
         keys = [f"{r.subject}/{r.side}/{r.bone}" for r in
                 repeated.drop_duplicates(["subject", "side", "bone"]).itertuples()]
         raise ValueError(f"each subject needs one mesh per side and bone, but {len(keys)} "
-                         f"(subject/side/bone) have several rows: {_listing(keys)}; select "
+                         f"(subject/side/bone) have several rows: {listing(keys)}; select "
                          "one (e.g. one visit) first")
     if group_column in covariates:
         raise ValueError(f"the group column {group_column!r} cannot also be a covariate")
@@ -87,7 +80,7 @@ def _validate_table(table, group_column, covariates):
         if absent.any():
             bad = table.loc[absent, "subject"].astype(str).unique().tolist()
             raise ValueError(f"{what} {column!r} is missing for {len(bad)} subject(s): "
-                             f"{_listing(bad)}")
+                             f"{listing(bad)}")
 
 
 def _check_covariates(covariates) -> tuple[str, ...]:
@@ -131,7 +124,7 @@ def _skipped_notes(skipped: pd.DataFrame) -> list[str]:
         return []
     names = [f"{row.path} ({row.reason})" for row in skipped.itertuples(index=False)]
     return [f"{len(skipped)} mesh(es) could not be read or solved and were left out "
-            f"(on_error='skip'; listed in skipped.csv): {_listing(names)}"]
+            f"(on_error='skip'; listed in skipped.csv): {listing(names)}"]
 
 
 def _check_sensitivity(sensitivity, meta, group_column, n_eigs, resolutions, grid_n_eigs,
@@ -324,7 +317,7 @@ def run_study(
     if len(skipped) == len(table):
         reasons = [f"{p} ({r})" for p, r in zip(skipped.path, skipped.reason, strict=True)]
         raise ValueError(f"none of the {len(table)} meshes could be read or solved: "
-                         f"{_listing(reasons)}")
+                         f"{listing(reasons)}")
     used = [i for i, error in enumerate(errors) if error is None]
     n_skipped = skipped.groupby(["side", "bone"]).size().to_dict()
     notes.extend(_skipped_notes(skipped))
