@@ -525,8 +525,11 @@ def _check_components(eigenvalues, area, name, on_invalid):
     warnings.warn(message + "; their spectra are interleaved", RuntimeWarning, stacklevel=3)
 
 
-def _item_name(mesh: TriMesh, index: int) -> str:
-    return f"X[{index}]" if mesh.name == "mesh" else mesh.name
+def shape_name(shape, position: int) -> str:
+    """Name to quote for the ``position``-th input (a mesh, spectrum or summary): its own
+    name, or ``"X[i]"`` if it has none."""
+    name = getattr(shape, "name", None)
+    return name if name and name != "mesh" else f"X[{position}]"
 
 
 def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
@@ -545,7 +548,7 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
     name, size = f"X[{index}]", ""
     try:
         mesh = as_mesh(item, name=name)
-        name = _item_name(mesh, index)
+        name = shape_name(mesh, index)
         size = f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
         mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
         report = report if report.changed else None
@@ -591,7 +594,7 @@ def _cache_key(item, index: int, params: dict):
             return item, None, None
     mesh = as_mesh(item, name=f"X[{index}]")
     key = ("mesh", mesh_digest(mesh.vertices, mesh.faces), settings)
-    return mesh, key, _item_name(mesh, index)
+    return mesh, key, shape_name(mesh, index)
 
 
 def check_shape_list(X, *, who: str, what: str) -> list:

@@ -29,15 +29,9 @@ from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.utils._param_validation import HasMethods, Interval
 from sklearn.utils.validation import check_is_fitted
 
-from ..spectrum import SETTINGS_KEYS, Spectrum, SpectrumSummary, check_shape_list
+from ..spectrum import SETTINGS_KEYS, Spectrum, SpectrumSummary, check_shape_list, shape_name
 
 __all__ = ["SpectralDescriptor", "shape_name"]
-
-
-def shape_name(spectrum: Spectrum, position: int) -> str:
-    """Name to quote for the ``position``-th input: its own name, or ``"X[i]"`` if it has none."""
-    name = getattr(spectrum, "name", None)
-    return name if name and name != "mesh" else f"X[{position}]"
 
 
 class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
