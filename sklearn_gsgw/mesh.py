@@ -426,7 +426,14 @@ class _HalfEdges:
 def _orientation_problems(half: _HalfEdges) -> tuple[int, int]:
     """``(inconsistent, non_orientable)``: the fewest triangles whose flip makes each
     orientable component consistently oriented, and the number of components that
-    cannot be oriented at all."""
+    cannot be oriented at all.
+
+    When every manifold edge is already traversed in opposite directions by its two
+    triangles, the given orientation is consistent (so every component is orientable) and
+    the double cover is not built.
+    """
+    if not np.any(half.same_direction[half.manifold]):
+        return 0, 0
     flip, component, orientable = half.orientation
     size = np.bincount(component, minlength=len(orientable))
     n_flipped = np.bincount(component, weights=flip, minlength=len(orientable))

@@ -274,8 +274,8 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
     krylov._orthonormal_rows(krylov._deflate(start, constant), out=Qt[:block])
     previous, done, filled = 0, 0, block
     for _ in range(4):
-        previous, (done, filled) = done, krylov._expand(Qt, H, previous, done, filled,
-                                                         apply_c, constant)
+        previous, (done, filled, _) = done, krylov._expand(Qt, H, previous, done, filled,
+                                                            apply_c, constant)
     mu, S = sla.eigh(H[:done, :done])
     mu, S = mu[::-1][:10], S[:, ::-1][:, :10]
     coupling = H[done:filled, :done] @ S

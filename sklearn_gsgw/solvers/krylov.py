@@ -6,16 +6,41 @@ import numpy as np
 import scipy.linalg as sla
 
 from .shift_invert import ShiftInvertOperator, shift, start_vectors
-from .verification import residual_norms
+from .verification import RESIDUAL_TOL, residual_norms
 
 __all__ = ["block_krylov_eigenpairs"]
 
 #: Relative overlap with the basis above which a block is re-orthogonalized.
 _REORTHOGONALIZE = 1e-12
 
+#: Predicted / exact residual below which the exact residual is at its rounding floor.
+_FLOOR = 1e-2
 
-def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, max_restarts=200,
-                            return_residuals=False):
+#: A measured overlap above this (a fast loss of orthogonality) keeps every block measured.
+_MEASURE_ALWAYS = 1e-9
+
+
+def default_block(k: int) -> int:
+    """Vectors per block: 4 up to ``k = 64``, 6 above.
+
+    A multi-right-hand-side solve costs about ``alpha + beta r`` for ``r`` vectors (reading the
+    Cholesky factor, then the arithmetic), and each block also reads the whole basis once to
+    measure its orthogonality, so few wide blocks save reads while narrow blocks need fewer
+    vectors in all; on bone meshes of 7k-20k vertices 4 is the better trade at ``k <= 64`` and
+    6 above.
+    """
+    return 4 if k <= 64 else 6
+
+
+def default_basis(k: int, block: int) -> int:
+    """Basis size before a restart: ``5 (k - 1)`` up to ``k = 64`` (31 pairs converge without a
+    restart), ``2 (k - 1) + 5 block`` above (the basis is then the cost: every block is
+    orthogonalized against it)."""
+    return 5 * (k - 1) if k <= 64 else 2 * (k - 1) + 5 * block
+
+
+def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8,
+                            max_restarts=200, return_residuals=False):
     """Thick-restart block Krylov (block Lanczos with full reorthogonalization) on ``C``.
 
     The constant function is an exact eigenvector (``W 1 = 0``, ``lambda_1 =
@@ -32,30 +57,70 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
     ``(mu_i, Q_j s_i)`` whose residuals in ``C`` are ``||R E^T s_i||`` at no
     cost; once these are small, the original-pencil residuals
     (:func:`residual_norms`) are computed and the iteration stops when all are
-    ``<= tol``. When the basis holds ``basis`` vectors it restarts from the best
-    ``k - 1 + block`` Ritz vectors and the pending block (Krylov-Schur). A random
-    start block of ``block`` vectors captures degenerate eigenspaces of
-    multiplicity up to ``block``, where single-vector Lanczos relies on round-off.
-    The basis is stored as the rows of a C-contiguous ``(basis + block, n)``
-    array ``Q^T``: the projections ``Q^T Y`` and updates ``Y - Q c`` are then
-    products of row-major matrices, the fastest layout for BLAS here.
+    ``<= tol``, or when they have stopped following the predicted ones at their
+    rounding floor (:func:`_at_rounding_floor`; still ``<= 1e-6``). When the basis
+    holds ``basis`` vectors it restarts from the best ``k - 1 + block`` Ritz vectors
+    and the pending block (Krylov-Schur). The basis is stored as the rows of a
+    C-contiguous ``(basis + block, n)`` array ``Q^T``: the projections ``Q^T Y`` and
+    updates ``Y - Q c`` are then products of row-major matrices, the fastest layout
+    for BLAS here.
+
+    A random start block of ``r`` vectors captures an eigenspace of multiplicity up to
+    ``r``; of one of higher multiplicity (an exact symmetry of the mesh, such as the
+    5-dimensional eigenspaces of an icosphere) it may find only ``r`` copies and miss the
+    others, which no residual reveals. So when ``r`` or more of the converged eigenvalues
+    are equal (relative spread ``<= 1e-9``), the iteration is repeated with blocks of two
+    more vectors than that multiplicity.
+
+    ``block`` and ``basis`` default to :func:`default_block` and :func:`default_basis`.
 
     Returns ``(eigenvalues, eigenvectors)`` in the pencil's terms,
     ``lambda = sigma + 1/mu`` and ``phi = A^{-1/2} psi``, and with
     ``return_residuals`` also their :func:`residual_norms`.
     """
     n = W.shape[0]
-    sigma = shift(a)
     sqrt_a = np.sqrt(a)
     constant = sqrt_a / np.linalg.norm(sqrt_a)  # psi_1, the deflated null vector
     if k == 1:
         values, vectors = np.zeros(1), (constant / sqrt_a)[:, None]
         residuals = residual_norms(W, a, values, vectors)
         return (values, vectors, residuals) if return_residuals else (values, vectors)
+    block = _block_width(block or default_block(k), n, k)
+    while True:
+        values, vectors, residuals = _iterate(W, a, k, factor, block, basis, tol, max_restarts,
+                                              sqrt_a, constant)
+        multiplicity = _largest_multiplicity(values[1:])
+        wider = _block_width(multiplicity + 2, n, k)
+        if multiplicity < block or wider <= block:
+            return (values, vectors, residuals) if return_residuals else (values, vectors)
+        block = wider
+
+
+def _block_width(block, n, k):
+    """``block`` limited to what an ``n``-vertex pencil with ``k`` pairs leaves room for."""
+    return max(1, min(block, (n - k) // 4))
+
+
+def _largest_multiplicity(values, rtol=1e-9):
+    """Length of the longest run of ascending ``values`` equal to within ``rtol``."""
+    if values.shape[0] == 0:
+        return 0
+    equal = np.diff(values) <= rtol * np.abs(values[1:])
+    longest = run = 1
+    for same in equal:
+        run = run + 1 if same else 1
+        longest = max(longest, run)
+    return longest
+
+
+def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant):
+    """One run of the iteration of :func:`block_krylov_eigenpairs` with blocks of ``block``
+    vectors: ``(eigenvalues, eigenvectors, residuals)``."""
+    n = W.shape[0]
+    sigma = shift(a)
     wanted = k - 1
-    block = max(1, min(block, (n - k) // 4))
     keep = wanted + block
-    basis = min(basis or 2 * wanted + 5 * block, n - block - 1)
+    basis = min(basis or default_basis(k, block), n - block - 1)
     apply_c = ShiftInvertOperator(factor, a)
     Qt = np.zeros((basis + block, n))  # rows: the orthonormal basis vectors
     ritz = np.empty((keep, n))  # rows: the Ritz vectors, formed near convergence and at restarts
@@ -67,11 +132,12 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
     typical_norm = np.sqrt(np.sum(a * a) / np.sum(a))  # ||A^{1/2} psi|| of a smooth unit psi
     # on the predicted residuals (within about 1 % of the exact ones); tightened if optimistic
     threshold = 0.9 * tol
-    skip = 0
-    for _ in range(max_restarts):
+    skip, measure, last_check, first_formed = 0, True, None, None
+    for cycle in range(max_restarts):
         while True:
-            previous, (done, filled) = done, _expand(Qt, H, previous, done, filled, apply_c,
-                                                     constant)
+            previous, (done, filled, measure) = done, _expand(Qt, H, previous, done, filled,
+                                                              apply_c, constant, measure)
+            measure = measure or cycle > 0
             if done < keep and filled <= basis:
                 continue
             if skip > 0 and filled <= basis:
@@ -82,7 +148,9 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
             coupling = H[done:filled, :done] @ S[:, :keep]  # P^T C (Q s_i): Ritz residuals in C
             predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
                                              theta[:wanted], typical_norm).max()
-            skip = _blocks_to_skip(predicted / threshold)
+            skip = _blocks_to_skip(predicted / threshold,
+                                   _rate_per_block(last_check, (filled, predicted), block))
+            last_check = (filled, predicted)
             formed = predicted <= threshold
             if formed:
                 np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
@@ -90,8 +158,10 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
                 vectors = _pencil_vectors(constant, ritz[:wanted], sqrt_a)
                 residuals = residual_norms(W, a, values, vectors)
                 residual = residuals.max()
-                if residual <= tol:
-                    return (values, vectors, residuals) if return_residuals else (values, vectors)
+                if residual <= tol or (residual <= RESIDUAL_TOL and _at_rounding_floor(
+                        first_formed, (predicted, residual))):
+                    return values, vectors, residuals
+                first_formed = first_formed or (predicted, residual)
                 threshold = min(0.9 * tol * predicted / residual, 0.5 * threshold)
             if filled > basis:
                 break
@@ -105,6 +175,7 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=6, basis=None, tol=1e-8, m
         H[keep:keep + width, :keep] = coupling
         H[:keep, keep:keep + width] = coupling.T
         previous, done, filled = 0, keep, keep + width
+        last_check = None
     raise RuntimeError(f"block Krylov did not converge in {max_restarts} restarts "
                        f"({apply_c.n_solves} solves)")
 
@@ -134,16 +205,51 @@ def _predicted_residuals(W, a, pending, coupling, mu, typical_norm):
             / (mu * (1.0 + np.abs(values) * area) * typical_norm))
 
 
-def _blocks_to_skip(ratio):
+def _at_rounding_floor(previous, current):
+    """Whether the exact residual has stopped following the predicted one.
+
+    ``previous`` and ``current`` are ``(predicted, exact)`` maximum residuals of the first
+    and the latest formation of the Ritz vectors (``previous`` None at the first). The Krylov relation
+    predicts the residual of the pencil in exact arithmetic; once it is 100 times below the
+    exact residual, or has fallen 4 times while the exact one fell less than 2 times, the
+    exact residual is the rounding error of the solves and of ``W phi - lambda A phi``, which
+    more iterations cannot lower.
+    """
+    predicted, exact = current
+    if predicted <= _FLOOR * exact:
+        return True
+    return previous is not None and predicted <= 0.25 * previous[0] and exact > 0.5 * previous[1]
+
+
+def _rate_per_block(previous, current, block):
+    """Factor by which the predicted residual fell per block between two checks, or None.
+
+    ``previous`` and ``current`` are ``(filled, predicted)`` at two Rayleigh-Ritz checks of the
+    same cycle (no restart between them); None without a previous check or without progress.
+    """
+    if previous is None or not (0.0 < current[1] < previous[1]):
+        return None
+    return (current[1] / previous[1]) ** (block / (current[0] - previous[0]))
+
+
+def _blocks_to_skip(ratio, rate=None):
     """Rayleigh-Ritz checks that cannot succeed, from ``ratio`` = predicted residual / threshold.
 
     The predicted residual falls by less than a factor 10 per block (3-6 on
     meshes), so with ``ratio >= 10^(s + 2)`` the next ``s`` checks (at most 3)
-    would fail: skipping them changes neither the basis nor the result.
+    would fail. With the ``rate`` per block observed between the last two checks,
+    ``log(ratio) / log(1 / rate)`` blocks are still needed; half of them minus one
+    (at most 8) are skipped, if that is more. Skipping changes neither the basis
+    nor the result, only when convergence is noticed.
     """
     if not ratio > 1e3:
-        return 0
-    return int(min(3, np.floor(np.log10(ratio)) - 2))
+        skipped = 0
+    else:
+        skipped = int(min(3, np.floor(np.log10(ratio)) - 2))
+    if rate is not None and ratio > 1.0 and 0.0 < rate < 1.0:
+        needed = np.log(ratio) / np.log(1.0 / rate)
+        skipped = max(skipped, int(min(8, np.floor(0.5 * needed) - 1)))
+    return skipped
 
 
 def _pencil_vectors(constant, ritz_rows, sqrt_a):
@@ -180,16 +286,22 @@ def _orthonormal_rows(Yt, out):
     return R
 
 
-def _expand(Qt, H, previous, done, filled, apply_c, constant):
+def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     """Apply ``C`` to the pending block ``Qt[done:filled]``, orthogonalize, append the next block.
 
     In exact arithmetic ``C P_i`` is orthogonal to every basis vector but those
     from ``previous`` on (the previous block, or all kept Ritz vectors right
-    after a restart), so the Gram-Schmidt pass runs over those only. The
-    overlaps with the whole basis are then measured, and a second pass over it
-    removes them when round-off has made them exceed ``1e-12`` of the block's
-    norm (a sampled form of partial reorthogonalization: the loss of
-    orthogonality grows slowly, block by block).
+    after a restart), so the Gram-Schmidt pass runs over those only. With
+    ``measure``, the overlaps with the whole basis are then measured, and a second
+    pass over it removes them when round-off has made them exceed ``1e-12`` of the
+    block's norm (a sampled form of partial reorthogonalization: the loss of
+    orthogonality grows slowly, block by block, by a factor of about 100 per block on
+    meshes, so before the first restart a block right after a corrected one starts near
+    ``1e-16`` and is not measured; after a restart, with converged Ritz vectors in the
+    basis, it grows faster and every block is measured).
+
+    Returns ``(filled, filled + width, measure_next)``: ``measure_next`` is False only
+    after a block that was corrected while its overlap was below ``1e-9``.
     """
     width = filled - done
     scratch = apply_c.buffers(width)[3]
@@ -199,14 +311,18 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant):
     coefficients[previous:] = (Yt @ local.T).T
     Yt -= np.matmul(coefficients[previous:].T, local, out=scratch)
     _deflate(Yt, constant, scratch)
-    basis = Qt[:filled]
-    correction = (Yt @ basis.T).T
-    if np.abs(correction).max() > _REORTHOGONALIZE * np.linalg.norm(Yt, axis=1).min():
-        Yt -= np.matmul(correction.T, basis, out=scratch)
-        coefficients += correction
+    measure_next = True
+    if measure:
+        basis = Qt[:filled]
+        correction = (Yt @ basis.T).T
+        overlap = np.abs(correction).max() / np.linalg.norm(Yt, axis=1).min()
+        if overlap > _REORTHOGONALIZE:
+            Yt -= np.matmul(correction.T, basis, out=scratch)
+            coefficients += correction
+            measure_next = overlap > _MEASURE_ALWAYS
     H[:filled, done:filled] = coefficients
     H[done:filled, :filled] = coefficients.T
     R = _orthonormal_rows(Yt, out=Qt[filled:filled + width])
     H[filled:filled + width, done:filled] = R
     H[done:filled, filled:filled + width] = R.T
-    return filled, filled + width
+    return filled, filled + width, measure_next
