@@ -293,3 +293,65 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
                                             (1e12, 3), (np.nan, 0)])
 def test_blocks_to_skip(ratio, skipped):
     assert krylov._blocks_to_skip(ratio) == skipped
+
+
+@pytest.mark.parametrize("ratio, rate, skipped", [
+    (1e4, 0.5, 5),    # log(1e4) / log(2) = 13.3 blocks needed: half of them, minus one
+    (1e4, 0.01, 2),   # 2 blocks needed: the rate-free rule's 2 is more
+    (1e30, 0.5, 8),   # at most 8
+    (1e4, None, 2), (1e4, 1.0, 2), (0.5, 0.5, 0),
+])
+def test_blocks_to_skip_from_the_observed_rate(ratio, rate, skipped):
+    assert krylov._blocks_to_skip(ratio, rate) == skipped
+
+
+def test_rate_per_block():
+    # the predicted residual fell 100x over 20 vectors = 5 blocks of 4: 100**(-1/5) per block
+    assert krylov._rate_per_block((100, 1e-2), (120, 1e-4), 4) == pytest.approx(100 ** -0.2)
+    assert krylov._rate_per_block(None, (120, 1e-4), 4) is None
+    assert krylov._rate_per_block((100, 1e-4), (120, 1e-2), 4) is None  # no progress
+
+
+@pytest.mark.parametrize("first, latest, floor", [
+    (None, (1e-11, 2e-8), True),                 # predicted 100x below the exact residual
+    (None, (5e-9, 2e-8), False),
+    ((4.3e-9, 1.94e-8), (7.7e-10, 2.09e-8), True),   # predicted fell 5.6x, exact did not
+    ((4.3e-9, 1.94e-8), (7.7e-10, 8e-9), False),     # the exact residual follows it
+    ((4.3e-9, 1.94e-8), (2e-9, 1.9e-8), False),      # too little progress to tell
+])
+def test_at_rounding_floor(first, latest, floor):
+    assert krylov._at_rounding_floor(first, latest) is floor
+
+
+def test_a_tolerance_below_the_rounding_floor_stops_there(bumpy_operators, dense_reference):
+    """On this mesh the exact residuals cannot go below about 6e-12 in floating point while
+    the predicted ones still fall: with tol=1e-12 the iteration stops at that floor (still
+    verified, <= 1e-6) instead of running out of restarts."""
+    W, a = bumpy_operators
+    factor = _factor("cholespy", W, a)
+    values, vectors, residuals = krylov.block_krylov_eigenpairs(
+        W, a, 12, factor, tol=1e-12, max_restarts=5, return_residuals=True)
+    assert residuals.max() > 1e-12
+    assert residuals.max() <= solvers.RESIDUAL_TOL
+    np.testing.assert_allclose(values[1:], dense_reference[0][1:12], rtol=1e-12)
+
+
+def test_largest_multiplicity():
+    values = np.array([2.0, 2.0 * (1 + 1e-12), 2.0 * (1 - 1e-13), 5.0, 5.0, 7.0])
+    assert krylov._largest_multiplicity(np.sort(values)) == 3
+    assert krylov._largest_multiplicity(np.array([1.0, 1.0 + 1e-6])) == 1
+    assert krylov._largest_multiplicity(np.zeros(0)) == 0
+
+
+@pytest.mark.parametrize("block", [2, 3, 4])
+def test_blocks_narrower_than_a_multiplicity_are_widened(sphere2562, block):
+    """The icosphere's eigenspaces have dimension up to 5: a block of 2-4 vectors can miss a
+    copy (the 29th eigenvalue was missed with blocks of 4, verified by its residuals). The
+    iteration then repeats with wider blocks and finds the complete clusters."""
+    W, a = laplace_beltrami_operators(sphere2562)
+    a = a / a.sum()
+    factor = _factor("cholespy", W, a)
+    reference = sla.eigh(W.toarray(), np.diag(a), eigvals_only=True, subset_by_index=[0, 30])
+    values, _ = krylov.block_krylov_eigenpairs(W, a, 31, factor, block=block)
+    np.testing.assert_allclose(values[1:], reference[1:], rtol=1e-10)
+    assert krylov._largest_multiplicity(values[1:]) == 5

@@ -32,11 +32,11 @@ def default_block(k: int) -> int:
     return 4 if k <= 64 else 6
 
 
-def default_basis(k: int, block: int) -> int:
-    """Basis size before a restart: ``5 (k - 1)`` up to ``k = 64`` (31 pairs converge without a
-    restart), ``2 (k - 1) + 5 block`` above (the basis is then the cost: every block is
-    orthogonalized against it)."""
-    return 5 * (k - 1) if k <= 64 else 2 * (k - 1) + 5 * block
+def default_basis(k: int) -> int:
+    """Basis size before a restart: ``5 (k - 1)`` up to ``k = 64`` (31 pairs then converge
+    without a restart), ``3 (k - 1)`` above (the basis is then the cost: every block is
+    orthogonalized against it, and a restart is cheaper than a larger basis)."""
+    return 5 * (k - 1) if k <= 64 else 3 * (k - 1)
 
 
 def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8,
@@ -120,7 +120,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
     sigma = shift(a)
     wanted = k - 1
     keep = wanted + block
-    basis = min(basis or default_basis(k, block), n - block - 1)
+    basis = min(basis or default_basis(k), n - block - 1)
     apply_c = ShiftInvertOperator(factor, a)
     Qt = np.zeros((basis + block, n))  # rows: the orthonormal basis vectors
     ritz = np.empty((keep, n))  # rows: the Ritz vectors, formed near convergence and at restarts
