@@ -328,7 +328,8 @@ class _FaceGeometry:
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.scale = _coordinate_scale(vertices)
-        p0, p1, p2 = (vertices[faces[:, k]] / self.scale for k in range(3))
+        scaled = vertices / self.scale
+        p0, p1, p2 = (scaled[faces[:, k]] for k in range(3))
         self.edges = (p2 - p1, p0 - p2, p1 - p0)  # edge opposite each corner
         e0, e1, e2 = self.edges
         self.doubled_areas = np.linalg.norm(np.cross(e2, -e1), axis=1)
@@ -344,12 +345,19 @@ class _FaceGeometry:
         return self.repeated | (self.doubled_areas <= _DEGENERATE_RTOL * longest)
 
     def min_angle_degrees(self, mask: np.ndarray) -> float:
-        """Smallest corner angle of the triangles in ``mask``: atan2(|e x e'|, e . e')."""
-        e0, e1, e2 = (e[mask] for e in self.edges)
-        dots = -np.stack([np.einsum("ij,ij->i", a, b) for a, b in ((e2, e1), (e0, e2), (e1, e0))],
-                         axis=1)
-        angles = np.arctan2(self.doubled_areas[mask][:, None], dots)
-        return float(np.degrees(angles.min()))
+        """Smallest corner angle of the triangles in ``mask``: ``atan2(|e x e'|, e . e')``.
+
+        The dot products come from the squared edge lengths (law of cosines,
+        ``e . e' = (|e|^2 + |e'|^2 - |e''|^2) / 2`` at the corner opposite ``e''``), which is
+        exact enough at the smallest angle: it faces the shortest edge, so nothing cancels.
+        The angle is the largest cotangent ``e . e' / |e x e'|``; one ``atan2`` is evaluated.
+        """
+        squared = self.squared_lengths[mask]
+        dots = 0.5 * (squared.sum(axis=1, keepdims=True) - 2.0 * squared)
+        doubled = self.doubled_areas[mask]
+        cotangents = dots / doubled[:, None]
+        face, corner = np.unravel_index(np.argmax(cotangents), cotangents.shape)
+        return float(np.degrees(np.arctan2(doubled[face], dots[face, corner])))
 
     def area(self) -> float:
         return float(self.doubled_areas.sum() / 2.0) * self.scale * self.scale
@@ -527,11 +535,19 @@ def _component_labels(faces: np.ndarray, m: int):
 
 def _duplicate_face_mask(faces: np.ndarray) -> np.ndarray:
     """True for each triangle whose vertex set already appeared in an earlier triangle."""
-    keys = np.sort(faces, axis=1)
-    order = np.lexsort(keys.T[::-1])  # stable: the first of equal rows has the lowest index
-    ordered = keys[order]
-    repeat = np.zeros(len(faces), dtype=bool)
-    repeat[1:] = np.all(ordered[1:] == ordered[:-1], axis=1)
+    keys = np.sort(faces, axis=1).astype(np.int64, copy=False)
+    size = int(keys.max(initial=0)) + 1
+    if size <= 2**21:  # one int64 key per vertex set: (i m + j) m + k < 2**63
+        key = (keys[:, 0] * size + keys[:, 1]) * size + keys[:, 2]
+        order = np.argsort(key, kind="stable")  # the first of equal keys has the lowest index
+        ordered = key[order]
+        repeat = np.zeros(len(faces), dtype=bool)
+        repeat[1:] = ordered[1:] == ordered[:-1]
+    else:
+        order = np.lexsort(keys.T[::-1])
+        ordered = keys[order]
+        repeat = np.zeros(len(faces), dtype=bool)
+        repeat[1:] = np.all(ordered[1:] == ordered[:-1], axis=1)
     mask = np.zeros(len(faces), dtype=bool)
     mask[order] = repeat
     return mask

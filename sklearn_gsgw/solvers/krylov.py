@@ -271,19 +271,22 @@ def _orthonormal_rows(Yt, out):
     """``Y = P R`` by Cholesky QR for the rows ``Y^T``: writes ``P^T`` into ``out``
     (an array of ``Yt``'s shape) and returns ``R``.
 
-    Householder QR is used if ``Y^T Y`` is numerically singular.
+    ``Y^T Y = L L^T`` gives ``R = L^T`` and ``P^T = L^{-1} Y^T`` (NumPy's LAPACK calls on
+    the small ``(r, r)`` matrices). Householder QR is used if ``Y^T Y`` is numerically
+    singular.
     """
     try:
-        R = sla.cholesky(Yt @ Yt.T)
-        singular = np.abs(np.diag(R)).min() <= 1e-6 * np.abs(np.diag(R)).max()
+        L = np.linalg.cholesky(Yt @ Yt.T)
+        diagonal = np.abs(np.diagonal(L))
+        singular = diagonal.min() <= 1e-6 * diagonal.max()
     except np.linalg.LinAlgError:
         singular = True
     if singular:
         P, R = np.linalg.qr(Yt.T)
         out[...] = P.T
-    else:
-        np.matmul(sla.solve_triangular(R, np.eye(R.shape[0])).T, Yt, out=out)
-    return R
+        return R
+    np.matmul(np.linalg.inv(L), Yt, out=out)
+    return L.T
 
 
 def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
