@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterable
@@ -16,7 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from joblib import Parallel, delayed, effective_n_jobs
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController, threadpool_limits
 
 __all__ = ["one_blas_thread_in_caller", "parallel_map"]
 
@@ -26,6 +27,8 @@ _worker_policy_pid: int | None = None
 #: Calls of :func:`parallel_map` in progress in this process, and their shared limit.
 _caller_depth = 0
 _caller_limits = None
+#: ``(len(sys.modules), ThreadpoolController)`` of the last inspection of the loaded libraries.
+_controller = None
 
 
 def _apply_worker_policy() -> None:
@@ -55,7 +58,7 @@ def one_blas_thread_in_caller():
     global _caller_depth, _caller_limits
     with _POLICY_LOCK:
         if _caller_depth == 0:
-            _caller_limits = threadpool_limits(limits=1)
+            _caller_limits = _thread_pools().limit(limits=1)
         _caller_depth += 1
     try:
         yield
@@ -65,6 +68,19 @@ def one_blas_thread_in_caller():
             if _caller_depth == 0:
                 _caller_limits.restore_original_limits()
                 _caller_limits = None
+
+
+def _thread_pools() -> ThreadpoolController:
+    """The BLAS/OpenMP pools loaded in this process (call with ``_POLICY_LOCK`` held).
+
+    Inspecting the loaded libraries reads ``/proc/self/maps`` (a few milliseconds, once per
+    ``transform`` call otherwise), so the controller is kept and made anew only when modules
+    were imported since, which is how a new BLAS library gets loaded.
+    """
+    global _controller
+    if _controller is None or _controller[0] != len(sys.modules):
+        _controller = (len(sys.modules), ThreadpoolController())
+    return _controller[1]
 
 
 class _Task:

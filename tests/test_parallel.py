@@ -48,6 +48,21 @@ def test_sequential_run_limits_each_task_and_restores_the_pools():
     assert blas_threads(0) == before
 
 
+def test_the_pool_inspection_is_reused_until_a_module_is_imported(monkeypatch):
+    """The loaded libraries are inspected once, not at every call; an import (how a new BLAS
+    library arrives) makes the next call inspect them again."""
+    with _parallel._POLICY_LOCK:
+        first = _parallel._thread_pools()
+        assert _parallel._thread_pools() is first
+    monkeypatch.setitem(__import__("sys").modules, "a_module_just_imported", object())
+    with _parallel._POLICY_LOCK:
+        assert _parallel._thread_pools() is not first
+    if threadpool_info():
+        before = blas_threads(0)
+        assert parallel_map(blas_threads, [0], n_jobs=1) == [1]
+        assert blas_threads(0) == before
+
+
 def caller_state():
     """What a run must leave as it found it: the BLAS/OpenMP pools and numpy's settings."""
     pools = sorted((pool["filepath"], pool["num_threads"]) for pool in threadpool_info())
