@@ -175,7 +175,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
         H[keep:keep + width, :keep] = coupling
         H[:keep, keep:keep + width] = coupling.T
         previous, done, filled = 0, keep, keep + width
-        last_check = None
+        measure, last_check = True, None
     raise RuntimeError(f"block Krylov did not converge in {max_restarts} restarts "
                        f"({apply_c.n_solves} solves)")
 
