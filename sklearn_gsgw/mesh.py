@@ -352,9 +352,10 @@ class _FaceGeometry:
         exact enough at the smallest angle: it faces the shortest edge, so nothing cancels.
         The angle is the largest cotangent ``e . e' / |e x e'|``; one ``atan2`` is evaluated.
         """
-        squared = self.squared_lengths[mask]
+        every = bool(mask.all())  # the usual case: no copies
+        squared = self.squared_lengths if every else self.squared_lengths[mask]
         dots = 0.5 * (squared.sum(axis=1, keepdims=True) - 2.0 * squared)
-        doubled = self.doubled_areas[mask]
+        doubled = self.doubled_areas if every else self.doubled_areas[mask]
         cotangents = dots / doubled[:, None]
         face, corner = np.unravel_index(np.argmax(cotangents), cotangents.shape)
         return float(np.degrees(np.arctan2(doubled[face], dots[face, corner])))
