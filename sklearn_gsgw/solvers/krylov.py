@@ -209,11 +209,11 @@ def _at_rounding_floor(previous, current):
     """Whether the exact residual has stopped following the predicted one.
 
     ``previous`` and ``current`` are ``(predicted, exact)`` maximum residuals of the first
-    and the latest formation of the Ritz vectors (``previous`` None at the first). The Krylov relation
-    predicts the residual of the pencil in exact arithmetic; once it is 100 times below the
-    exact residual, or has fallen 4 times while the exact one fell less than 2 times, the
-    exact residual is the rounding error of the solves and of ``W phi - lambda A phi``, which
-    more iterations cannot lower.
+    and the latest formation of the Ritz vectors (``previous`` None at the first). The
+    Krylov relation predicts the residual of the pencil in exact arithmetic; once it is 100
+    times below the exact residual, or has fallen 4 times while the exact one fell less than
+    2 times, the exact residual is the rounding error of the solves and of ``W phi - lambda
+    A phi``, which more iterations cannot lower.
     """
     predicted, exact = current
     if predicted <= _FLOOR * exact:
