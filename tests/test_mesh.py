@@ -117,6 +117,36 @@ def test_report_text_is_readable():
     assert "repaired: 2 duplicate vertices merged" in text
 
 
+@pytest.mark.parametrize("degrees", [1e-4, 0.01, 30.0])
+def test_smallest_angle_of_needles_and_flat_triangles(degrees):
+    """The smallest angle from the squared edge lengths equals the naive atan2 of each corner,
+    for a needle (one tiny angle) and a flat triangle (two tiny angles, one near 180)."""
+    t = np.tan(np.radians(degrees))
+    needle = [[0, 0, 0], [1, 0, 0], [1, t, 0]]
+    flat = [[0, 0, 0], [2, 0, 0], [1, t, 0]]
+    def corner_angles(corners):  # atan2(|u x w|, u . w) at each corner: exact for tiny angles
+        return [np.degrees(np.arctan2(np.linalg.norm(np.cross(u, w)), u @ w))
+                for u, w in ((corners[(k + 1) % 3] - corners[k], corners[(k + 2) % 3] - corners[k])
+                             for k in range(3))]
+
+    for corners in (needle, flat):
+        vertices = np.array(corners + [[0.5, 0.2, 1.0]])
+        mesh = _mesh(vertices, [[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]], "thin")
+        assert min(corner_angles(mesh.vertices[[0, 1, 2]])) == pytest.approx(degrees, rel=1e-9)
+        naive = min(min(corner_angles(mesh.vertices[f])) for f in mesh.faces)
+        assert validate_mesh(mesh).min_angle == pytest.approx(naive, rel=1e-9)
+
+
+def test_duplicate_triangles_with_indices_beyond_the_int64_key():
+    """Vertex indices above 2**21 fall back to a lexicographic sort: same answer."""
+    from sklearn_gsgw.mesh import _duplicate_face_mask
+
+    small = np.array([[0, 1, 5], [5, 1, 0], [2, 3, 4], [1, 0, 5], [4, 2, 3]])
+    expected = [False, True, False, True, True]
+    np.testing.assert_array_equal(_duplicate_face_mask(small), expected)
+    np.testing.assert_array_equal(_duplicate_face_mask(small + 3_000_000), expected)
+
+
 def test_open_boundary_is_valid():
     keep = ~(SPHERE.vertices[SPHERE.faces].mean(axis=1)[:, 2] > 0.8)  # cut off a cap
     faces = SPHERE.faces[keep]
