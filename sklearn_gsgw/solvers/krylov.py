@@ -237,10 +237,11 @@ def _blocks_to_skip(ratio, rate=None):
 
     The predicted residual falls by less than a factor 10 per block (3-6 on
     meshes), so with ``ratio >= 10^(s + 2)`` the next ``s`` checks (at most 3)
-    would fail. With the ``rate`` per block observed between the last two checks,
-    ``log(ratio) / log(1 / rate)`` blocks are still needed; half of them minus one
-    (at most 8) are skipped, if that is more. Skipping changes neither the basis
-    nor the result, only when convergence is noticed.
+    would fail: skipping them changes neither the basis nor the result. With the ``rate``
+    per block observed between the last two checks, ``log(ratio) / log(1 / rate)`` blocks
+    are still needed; half of them minus one (at most 8) are skipped, if that is more. If
+    convergence then speeds up more than twice, it is noticed a block or two late (a few
+    more solves and smaller residuals), never early.
     """
     if not ratio > 1e3:
         skipped = 0
