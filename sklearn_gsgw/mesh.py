@@ -539,16 +539,14 @@ def _duplicate_face_mask(faces: np.ndarray) -> np.ndarray:
     keys = np.sort(faces, axis=1).astype(np.int64, copy=False)
     size = int(keys.max(initial=0)) + 1
     if size <= 2**21:  # one int64 key per vertex set: (i m + j) m + k < 2**63
-        key = (keys[:, 0] * size + keys[:, 1]) * size + keys[:, 2]
-        order = np.argsort(key, kind="stable")  # the first of equal keys has the lowest index
-        ordered = key[order]
-        repeat = np.zeros(len(faces), dtype=bool)
-        repeat[1:] = ordered[1:] == ordered[:-1]
+        keys = ((keys[:, 0] * size + keys[:, 1]) * size + keys[:, 2])[:, None]
+        order = np.argsort(keys[:, 0], kind="stable")
     else:
         order = np.lexsort(keys.T[::-1])
-        ordered = keys[order]
-        repeat = np.zeros(len(faces), dtype=bool)
-        repeat[1:] = np.all(ordered[1:] == ordered[:-1], axis=1)
+    # both sorts are stable: the first of equal vertex sets has the lowest index
+    ordered = keys[order]
+    repeat = np.zeros(len(faces), dtype=bool)
+    repeat[1:] = np.all(ordered[1:] == ordered[:-1], axis=1)
     mask = np.zeros(len(faces), dtype=bool)
     mask[order] = repeat
     return mask
