@@ -336,6 +336,24 @@ def test_a_tolerance_below_the_rounding_floor_stops_there(bumpy_operators, dense
     np.testing.assert_allclose(values[1:], dense_reference[0][1:12], rtol=1e-12)
 
 
+def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):
+    """The worst-predicted pairs checked after a failed formation: the residuals of Ritz
+    vectors A^{-1/2} Q s formed for a few columns of S equal residual_norms of the same
+    vectors formed one by one (naive reference)."""
+    W, a = bumpy_operators
+    n = W.shape[0]
+    rng = np.random.default_rng(3)
+    Qt = np.linalg.qr(rng.standard_normal((n, 12)))[0].T.copy()
+    S = np.linalg.qr(rng.standard_normal((12, 12)))[0]
+    values = rng.uniform(1.0, 50.0, size=12)
+    columns = np.array([2, 7, 11])
+    reference = [solvers.residual_norms(W, a, values[[c]], (Qt.T @ S[:, c] / np.sqrt(a))[:, None])
+                 for c in columns]
+    np.testing.assert_allclose(
+        krylov._ritz_residuals(W, a, Qt, S[:, columns], values[columns], np.sqrt(a)),
+        np.concatenate(reference), rtol=1e-12)
+
+
 def test_largest_multiplicity():
     values = np.array([2.0, 2.0 * (1 + 1e-12), 2.0 * (1 - 1e-13), 5.0, 5.0, 7.0])
     assert krylov._largest_multiplicity(np.sort(values)) == 3

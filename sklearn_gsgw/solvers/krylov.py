@@ -20,16 +20,11 @@ _FLOOR = 1e-2
 _MEASURE_ALWAYS = 1e-9
 
 
-def default_block(k: int) -> int:
-    """Vectors per block: 4 up to ``k = 64``, 6 above.
-
-    A multi-right-hand-side solve costs about ``alpha + beta r`` for ``r`` vectors (reading the
-    Cholesky factor, then the arithmetic), and each block also reads the whole basis once to
-    measure its orthogonality, so few wide blocks save reads while narrow blocks need fewer
-    vectors in all; on bone meshes of 7k-20k vertices 4 is the better trade at ``k <= 64`` and
-    6 above.
-    """
-    return 4 if k <= 64 else 6
+#: Vectors per block. CHOLMOD's simplicial triangular solves sweep the factor once for every
+#: 4 right-hand sides, so a solve of up to 4 vectors costs about one sweep (on bone meshes
+#: of 7k-20k vertices: 1 vector 0.6-1.0 ms, 4 vectors 0.7-1.5 ms, 6 or 8 vectors twice
+#: that): 4 is the widest block at the price of one sweep.
+BLOCK = 4
 
 
 def default_basis(k: int) -> int:
@@ -72,7 +67,7 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8
     are equal (relative spread ``<= 1e-9``), the iteration is repeated with blocks of two
     more vectors than that multiplicity.
 
-    ``block`` and ``basis`` default to :func:`default_block` and :func:`default_basis`.
+    ``block`` and ``basis`` default to :data:`BLOCK` and :func:`default_basis`.
 
     Returns ``(eigenvalues, eigenvectors)`` in the pencil's terms,
     ``lambda = sigma + 1/mu`` and ``phi = A^{-1/2} psi``, and with
@@ -85,7 +80,7 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8
         values, vectors = np.zeros(1), (constant / sqrt_a)[:, None]
         residuals = residual_norms(W, a, values, vectors)
         return (values, vectors, residuals) if return_residuals else (values, vectors)
-    block = _block_width(block or default_block(k), n, k)
+    block = _block_width(block or BLOCK, n, k)
     while True:
         values, vectors, residuals = _iterate(W, a, k, factor, block, basis, tol, max_restarts,
                                               sqrt_a, constant)
@@ -146,23 +141,32 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
             theta, S = sla.eigh(H[:done, :done], driver="evd")
             theta, S = theta[::-1], S[:, ::-1]
             coupling = H[done:filled, :done] @ S[:, :keep]  # P^T C (Q s_i): Ritz residuals in C
-            predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
-                                             theta[:wanted], typical_norm).max()
+            pair_predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
+                                                  theta[:wanted], typical_norm)
+            predicted = pair_predicted.max()
             skip = _blocks_to_skip(predicted / threshold,
                                    _rate_per_block(last_check, (filled, predicted), block))
             last_check = (filled, predicted)
             formed = predicted <= threshold
+            values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
+            if formed and first_formed is not None:
+                # after a failed formation, the pairs predicted worst are checked first
+                suspects = np.sort(np.argsort(pair_predicted)[-block:])
+                residual = _ritz_residuals(W, a, Qt[:done], S[:, suspects], values[1 + suspects],
+                                           sqrt_a).max()
+                formed = residual <= tol or (residual <= RESIDUAL_TOL and _at_rounding_floor(
+                    first_formed, (predicted, residual)))
             if formed:
                 np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
-                values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
                 vectors = _pencil_vectors(constant, ritz[:wanted], sqrt_a)
                 residuals = residual_norms(W, a, values, vectors)
                 residual = residuals.max()
                 if residual <= tol or (residual <= RESIDUAL_TOL and _at_rounding_floor(
                         first_formed, (predicted, residual))):
                     return values, vectors, residuals
-                first_formed = first_formed or (predicted, residual)
-                threshold = min(0.9 * tol * predicted / residual, 0.5 * threshold)
+            if predicted <= threshold:  # formed, or its suspects failed: the exact residual
+                first_formed = first_formed or (predicted, residual)  # is above the prediction
+                threshold = min(0.9 * tol * predicted / residual, 0.25 * predicted)
             if filled > basis:
                 break
         if not formed:
@@ -194,7 +198,8 @@ def _predicted_residuals(W, a, pending, coupling, mu, typical_norm):
     when to form the Ritz vectors; their residuals are then computed exactly.
     """
     sigma = shift(a)
-    X = np.ascontiguousarray(pending.T) / np.sqrt(a)[:, None]
+    X = np.empty((pending.shape[1], pending.shape[0]))
+    np.divide(pending, np.sqrt(a), out=X.T)  # along the rows of ``pending``: no strided reads
     Z = W @ X
     Z -= sigma * (a[:, None] * X)
     gram = Z.T @ Z
@@ -203,6 +208,14 @@ def _predicted_residuals(W, a, pending, coupling, mu, typical_norm):
     area = float(a.sum())
     return (np.sqrt(np.maximum(squares, 0.0)) * area
             / (mu * (1.0 + np.abs(values) * area) * typical_norm))
+
+
+def _ritz_residuals(W, a, basis_rows, S, values, sqrt_a):
+    """:func:`residual_norms` of the Ritz pairs ``(values, A^{-1/2} Q S)`` (columns of ``S``)."""
+    vectors = np.empty((basis_rows.shape[1], S.shape[1]))
+    np.matmul(S.T, basis_rows, out=vectors.T)
+    vectors /= sqrt_a[:, None]
+    return residual_norms(W, a, values, vectors)
 
 
 def _at_rounding_floor(previous, current):
