@@ -154,18 +154,17 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
                 suspects = np.sort(np.argsort(pair_predicted)[-block:])
                 residual = _ritz_residuals(W, a, Qt[:done], S[:, suspects], values[1 + suspects],
                                            sqrt_a).max()
-                formed = residual <= tol or (residual <= RESIDUAL_TOL and _at_rounding_floor(
-                    first_formed, (predicted, residual)))
+                formed = _converged(residual, tol, first_formed, predicted)
             if formed:
                 np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
                 vectors = _pencil_vectors(constant, ritz[:wanted], sqrt_a)
                 residuals = residual_norms(W, a, values, vectors)
                 residual = residuals.max()
-                if residual <= tol or (residual <= RESIDUAL_TOL and _at_rounding_floor(
-                        first_formed, (predicted, residual))):
+                if _converged(residual, tol, first_formed, predicted):
                     return values, vectors, residuals
-            if predicted <= threshold:  # formed, or its suspects failed: the exact residual
-                first_formed = first_formed or (predicted, residual)  # is above the prediction
+            if predicted <= threshold:
+                # a formation (or its suspects) failed: the exact residual is above the prediction
+                first_formed = first_formed or (predicted, residual)
                 threshold = min(0.9 * tol * predicted / residual, 0.25 * predicted)
             if filled > basis:
                 break
@@ -208,6 +207,13 @@ def _predicted_residuals(W, a, pending, coupling, mu, typical_norm):
     area = float(a.sum())
     return (np.sqrt(np.maximum(squares, 0.0)) * area
             / (mu * (1.0 + np.abs(values) * area) * typical_norm))
+
+
+def _converged(residual, tol, first_formed, predicted):
+    """Whether the largest exact residual ``residual`` ends the iteration: ``<= tol``, or
+    verified (``<= RESIDUAL_TOL``) at its rounding floor (:func:`_at_rounding_floor`)."""
+    return residual <= tol or (residual <= RESIDUAL_TOL
+                               and _at_rounding_floor(first_formed, (predicted, residual)))
 
 
 def _ritz_residuals(W, a, basis_rows, S, values, sqrt_a):
