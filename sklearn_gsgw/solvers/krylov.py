@@ -148,7 +148,8 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
                                    _rate_per_block(last_check, (filled, predicted), block))
             last_check = (filled, predicted)
             formed = predicted <= threshold
-            values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
+            if formed:
+                values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
             if formed and first_formed is not None:
                 # after a failed formation, the pairs predicted worst are checked first
                 suspects = np.sort(np.argsort(pair_predicted)[-block:])
