@@ -296,8 +296,9 @@ def test_blocks_to_skip(ratio, skipped):
 
 
 @pytest.mark.parametrize("ratio, rate, skipped", [
-    (1e4, 0.5, 5),    # log(1e4) / log(2) = 13.3 blocks needed: half of them, minus one
-    (1e4, 0.01, 2),   # 2 blocks needed: the rate-free rule's 2 is more
+    (1e4, 0.2, 5),    # log(1e4) / log(5) = 5.7 blocks needed: checked at the 6th
+    (1e2, 0.2, 2),    # 2.9 blocks needed: checked at the 3rd (the rate-free rule says 0)
+    (1e4, 0.01, 2),   # 2 blocks needed: checked at the 2nd; the rate-free rule's 2 is more
     (1e30, 0.5, 8),   # at most 8
     (1e4, None, 2), (1e4, 1.0, 2), (0.5, 0.5, 0),
 ])

@@ -258,10 +258,13 @@ def _blocks_to_skip(ratio, rate=None):
     The predicted residual falls by less than a factor 10 per block (3-6 on
     meshes), so with ``ratio >= 10^(s + 2)`` the next ``s`` checks (at most 3)
     would fail: skipping them changes neither the basis nor the result. With the ``rate``
-    per block observed between the last two checks, ``log(ratio) / log(1 / rate)`` blocks
-    are still needed; half of them minus one (at most 8) are skipped, if that is more. If
-    convergence then speeds up more than twice, it is noticed a block or two late (a few
-    more solves and smaller residuals), never early.
+    per block observed between the last two checks, ``b = log(ratio) / log(1 / rate)``
+    blocks are still needed, and the next check is the one at which that rate reaches the
+    threshold: ``ceil(b) - 1`` (at most 8) are skipped, if that is more. Block Lanczos
+    converges ever faster (the rate per block falls), so that check comes on time or a
+    block late (a few more solves and smaller residuals), never early; near convergence a
+    check (a dense ``eigh`` of the projected matrix and the predicted residuals) costs
+    more than a block.
     """
     if not ratio > 1e3:
         skipped = 0
@@ -269,7 +272,7 @@ def _blocks_to_skip(ratio, rate=None):
         skipped = int(min(3, np.floor(np.log10(ratio)) - 2))
     if rate is not None and ratio > 1.0 and 0.0 < rate < 1.0:
         needed = np.log(ratio) / np.log(1.0 / rate)
-        skipped = max(skipped, int(min(8, np.floor(0.5 * needed) - 1)))
+        skipped = max(skipped, int(min(8, np.ceil(needed) - 1)))
     return skipped
 
 
