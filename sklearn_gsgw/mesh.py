@@ -294,7 +294,25 @@ class MeshReport:
 
 
 def _duplicate_groups(vertices: np.ndarray) -> np.ndarray:
-    """``first[i]``: the lowest index of a vertex with exactly the coordinates of vertex i."""
+    """``first[i]``: the lowest index of a vertex with exactly the coordinates of vertex i.
+
+    Only vertices whose x coordinate occurs more than once can be duplicates, so the
+    lexicographic sort runs over those only (one sort of x finds them)."""
+    m = len(vertices)
+    first = np.arange(m)
+    x = vertices[:, 0] + 0.0  # folds -0.0 into 0.0
+    order = np.argsort(x)
+    tied = np.zeros(m, dtype=bool)
+    repeat = x[order[1:]] == x[order[:-1]]
+    tied[order[1:][repeat]] = tied[order[:-1][repeat]] = True
+    candidates = np.flatnonzero(tied)
+    if len(candidates):
+        first[candidates] = candidates[_first_of_equal_rows(vertices[candidates])]
+    return first
+
+
+def _first_of_equal_rows(vertices: np.ndarray) -> np.ndarray:
+    """:func:`_duplicate_groups` by a lexicographic sort of all rows."""
     m = len(vertices)
     coords = vertices + 0.0  # folds -0.0 into 0.0
     order = np.lexsort(coords.T[::-1])
@@ -328,12 +346,14 @@ class _FaceGeometry:
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.scale = _coordinate_scale(vertices)
-        scaled = vertices / self.scale
-        p0, p1, p2 = (scaled[faces[:, k]] for k in range(3))
-        self.edges = (p2 - p1, p0 - p2, p1 - p0)  # edge opposite each corner
-        e0, e1, e2 = self.edges
-        self.doubled_areas = np.linalg.norm(np.cross(e2, -e1), axis=1)
-        self.squared_lengths = np.stack([np.einsum("ij,ij->i", e, e) for e in self.edges], axis=1)
+        corners = (vertices.T / self.scale)[:, faces.T]  # (coordinate, corner, triangle)
+        p0, p1, p2 = corners[:, 0], corners[:, 1], corners[:, 2]  # (3, n) each
+        edges = (p2 - p1, p0 - p2, p1 - p0)  # edge opposite each corner, (3, n)
+        _, e1, e2 = edges
+        normal = (e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                  e1[0] * e2[1] - e1[1] * e2[0])  # e1 x e2, of length twice the area
+        self.doubled_areas = np.sqrt(normal[0] ** 2 + normal[1] ** 2 + normal[2] ** 2)
+        self.squared_lengths = np.stack([np.einsum("ij,ij->j", e, e) for e in edges], axis=1)
         self.repeated = (
             (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
             | (faces[:, 2] == faces[:, 0])
@@ -380,7 +400,7 @@ class _HalfEdges:
         self.heads = faces[:, [1, 2, 0]].ravel()
         keys = (np.minimum(self.tails, self.heads) * np.int64(m)
                 + np.maximum(self.tails, self.heads))
-        order = np.argsort(keys, kind="stable")
+        order = np.argsort(keys)  # within an edge the order is irrelevant: links are symmetric
         ordered = keys[order]
         same = ordered[1:] == ordered[:-1]
         starts = np.flatnonzero(np.r_[True, ~same])
@@ -393,21 +413,52 @@ class _HalfEdges:
         self.same_direction = self.tails[i] == self.tails[j]
 
     def head_corner(self, c: np.ndarray) -> np.ndarray:
-        return c - c % 3 + (c % 3 + 1) % 3
+        return c + np.where(c % 3 == 2, -2, 1)
 
     def fans_per_vertex(self, m: int) -> np.ndarray:
         """How many fans (sets of triangles joined through edges at the vertex) meet at
         each vertex: corners of one vertex are linked across every shared edge."""
         i, j = self.pairs[:, 0], self.pairs[:, 1]
-        hi, hj = self.head_corner(i), self.head_corner(j)
         same = self.same_direction
+        if np.all(self.uses <= 2) and not same.any():
+            return self._oriented_fans_per_vertex(i, j, m)
+        hi, hj = self.head_corner(i), self.head_corner(j)
+        n_corners = 3 * self.n_faces
         rows = np.concatenate([i, hi])
         cols = np.concatenate([np.where(same, j, hj), np.where(same, hj, j)])
-        n_corners = 3 * self.n_faces
         n_labels, labels = _connected(rows, cols, n_corners)
         vertex_of_label = np.zeros(n_labels, dtype=np.int64)
         vertex_of_label[labels] = self.tails
         return np.bincount(vertex_of_label, minlength=m)
+
+    def _oriented_fans_per_vertex(self, i: np.ndarray, j: np.ndarray, m: int) -> np.ndarray:
+        """:meth:`fans_per_vertex` when no edge has more than two triangles and those two
+        traverse it in opposite directions (``i``, ``j``: the pairs of twin half-edges).
+
+        The corner after corner c around its vertex is then ``around(c) =
+        head_corner(twin(c))`` (c itself where c's outgoing edge is a boundary edge): a
+        fan is a cycle of ``around``, or a path from a corner without predecessor to a
+        fixed point. Pointer doubling: after s steps ``jump = around^(2^s)`` and
+        ``label[c]`` is the minimum over ``c, around(c), ..., around^(2^s - 1)(c)``; once
+        ``2^s`` reaches the longest fan (at most the corners of one vertex), a corner is on
+        a path when ``jump`` took it to a fixed point, and each cycle has exactly one corner
+        equal to its label. Fans = path starts + cycles.
+        """
+        n_corners = 3 * self.n_faces
+        corner = np.arange(n_corners)
+        twin = np.full(n_corners, -1, dtype=np.int64)
+        twin[i], twin[j] = j, i
+        shared = twin >= 0
+        jump = np.where(shared, self.head_corner(twin), corner)
+        has_predecessor = np.zeros(n_corners, dtype=bool)
+        has_predecessor[jump[shared]] = True
+        label = corner.copy()
+        longest = int(np.bincount(self.tails, minlength=m).max())
+        for _ in range(max(1, longest - 1).bit_length()):
+            np.minimum(label, label[jump], out=label)
+            jump = jump[jump]
+        cycle_start = shared[jump] & (label == corner)
+        return np.bincount(self.tails[~has_predecessor | cycle_start], minlength=m)
 
     @cached_property
     def orientation(self):
@@ -540,15 +591,15 @@ def _duplicate_face_mask(faces: np.ndarray) -> np.ndarray:
     size = int(keys.max(initial=0)) + 1
     if size <= 2**21:  # one int64 key per vertex set: (i m + j) m + k < 2**63
         keys = ((keys[:, 0] * size + keys[:, 1]) * size + keys[:, 2])[:, None]
-        order = np.argsort(keys[:, 0], kind="stable")
+        order = np.argsort(keys[:, 0])
     else:
         order = np.lexsort(keys.T[::-1])
-    # both sorts are stable: the first of equal vertex sets has the lowest index
     ordered = keys[order]
-    repeat = np.zeros(len(faces), dtype=bool)
-    repeat[1:] = np.all(ordered[1:] == ordered[:-1], axis=1)
-    mask = np.zeros(len(faces), dtype=bool)
-    mask[order] = repeat
+    starts = np.ones(len(faces), dtype=bool)
+    starts[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    # the sort need not be stable: the first of equal vertex sets is the lowest index
+    mask = np.ones(len(faces), dtype=bool)
+    mask[np.minimum.reduceat(order, np.flatnonzero(starts))] = False
     return mask
 
 

@@ -219,12 +219,14 @@ def test_bowtie_is_a_non_manifold_vertex():
         check_mesh(mesh, on_invalid="repair")
 
 
-def test_non_manifold_vertex_count_matches_naive_code():
-    """Pinched fans, on an open and a closed mesh, against the per-vertex flood fill."""
+@pytest.mark.parametrize("n_holes", [20, 0])
+def test_non_manifold_vertex_count_matches_naive_code(n_holes):
+    """Pinched fans, on an open and a closed mesh, against the per-vertex flood fill (both
+    consistently oriented: the pointer-doubling path of fans_per_vertex)."""
     rng = np.random.default_rng(3)
     small = make_icosphere(1)
-    # glue pairs of far-apart vertices of a sphere with holes: each glued pair is a pinch
-    holes = rng.choice(small.n_faces, 20, replace=False)
+    # glue pairs of far-apart vertices of a sphere (with holes): each glued pair is a pinch
+    holes = rng.choice(small.n_faces, n_holes, replace=False)
     faces = np.delete(small.faces, holes, axis=0)
     for a, b in ((0, 3), (5, 40)):
         faces = np.where(faces == b, a, faces)
@@ -237,6 +239,33 @@ def test_non_manifold_vertex_count_matches_naive_code():
     np.testing.assert_array_equal(fast[used], naive[used])
     assert np.count_nonzero(naive > 1) >= 1
     assert validate_mesh(mesh).count("non_manifold_vertices") == np.count_nonzero(naive > 1)
+
+
+def test_fans_by_pointer_doubling_match_naive_code_on_random_pinched_meshes():
+    """Spheres with random holes and randomly glued vertex pairs: the pointer-doubling path
+    (edges of at most two triangles, consistently oriented) and the connected-components
+    path (the others) both agree with the per-vertex flood fill."""
+    from sklearn_gsgw.mesh import _HalfEdges
+
+    rng = np.random.default_rng(11)
+    doubled = components = 0
+    for _ in range(20):
+        sphere = make_icosphere(int(rng.integers(1, 3)))
+        holes = rng.choice(sphere.n_faces, int(rng.integers(0, 40)), replace=False)
+        faces = np.delete(sphere.faces, holes, axis=0)
+        for _ in range(int(rng.integers(1, 4))):
+            a, b = rng.choice(sphere.n_vertices, 2, replace=False)
+            faces = np.where(faces == b, a, faces)
+        faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2])
+                      & (faces[:, 2] != faces[:, 0])]
+        mesh = TriMesh(sphere.vertices, faces, "glued")
+        half = _HalfEdges(mesh.faces, mesh.n_vertices)
+        oriented = bool(np.all(half.uses <= 2) and not half.same_direction.any())
+        doubled, components = doubled + oriented, components + (not oriented)
+        used = np.unique(mesh.faces)
+        np.testing.assert_array_equal(half.fans_per_vertex(mesh.n_vertices)[used],
+                                      _naive_fans(mesh)[used])
+    assert doubled >= 5 and components >= 2
 
 
 # ------------------------------------------------------------------------------------
