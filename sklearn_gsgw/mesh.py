@@ -635,10 +635,14 @@ def validate_mesh(mesh: TriMesh) -> MeshReport:
 
     Non-manifold vertices: the corners of a vertex are linked across each edge
     they share; a vertex whose corners fall in more than one group (fan) is
-    non-manifold.
+    non-manifold. When every edge has at most two triangles, traversed in opposite
+    directions (the usual case), the fans are the cycles and paths of the rotation
+    around each vertex and are counted by pointer doubling; otherwise by connected
+    components of the corner graph.
 
-    All checks are vectorized (sorting and three sparse connected-components
-    passes), O((m + n) log(m + n)) for m vertices and n triangles.
+    All checks are vectorized (sorting, pointer doubling and up to three sparse
+    connected-components passes), O((m + n) log(m + n)) for m vertices and n
+    triangles.
     """
     vertices, faces, m = mesh.vertices, mesh.faces, mesh.n_vertices
     if m == 0 or mesh.n_faces == 0:
