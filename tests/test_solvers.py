@@ -325,16 +325,33 @@ def test_at_rounding_floor(first, latest, floor):
 
 
 def test_a_tolerance_below_the_rounding_floor_stops_there(bumpy_operators, dense_reference):
-    """On this mesh the exact residuals cannot go below about 6e-12 in floating point while
-    the predicted ones still fall: with tol=1e-12 the iteration stops at that floor (still
+    """On this mesh the exact residuals cannot go below about 3e-13 in floating point while
+    the predicted ones still fall: with tol=1e-14 the iteration stops at that floor (still
     verified, <= 1e-6) instead of running out of restarts."""
     W, a = bumpy_operators
     factor = _factor("cholespy", W, a)
     values, vectors, residuals = krylov.block_krylov_eigenpairs(
-        W, a, 12, factor, tol=1e-12, max_restarts=5, return_residuals=True)
-    assert residuals.max() > 1e-12
+        W, a, 12, factor, tol=1e-14, max_restarts=5, return_residuals=True)
+    assert residuals.max() > 1e-14
     assert residuals.max() <= solvers.RESIDUAL_TOL
     np.testing.assert_allclose(values[1:], dense_reference[0][1:12], rtol=1e-12)
+
+
+@pytest.mark.parametrize("chunk_bytes", [8 * 64 * 5, 2**20])
+def test_reorthogonalize_by_chunks_matches_one_classical_pass(monkeypatch, chunk_bytes):
+    """Block modified Gram-Schmidt over chunks of the basis (here of 5 rows of 64 entries,
+    with a last partial chunk, and all 23 rows at once) against the naive ``Y - Q Q^T Y``:
+    the chunks are orthogonal to each other, so the coefficients are ``Q^T Y`` too."""
+    monkeypatch.setattr(krylov, "_CHUNK_BYTES", chunk_bytes)
+    rng = np.random.default_rng(5)
+    basis = np.linalg.qr(rng.standard_normal((64, 23)))[0].T.copy()  # 23 orthonormal rows
+    Yt = rng.standard_normal((4, 64))
+    expected_coefficients = basis @ Yt.T
+    expected = Yt - expected_coefficients.T @ basis
+    coefficients = krylov._reorthogonalize(Yt, basis, np.empty_like(Yt))
+    np.testing.assert_allclose(coefficients, expected_coefficients, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(Yt, expected, rtol=0, atol=1e-13)
+    assert np.abs(basis @ Yt.T).max() < 1e-14
 
 
 def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):

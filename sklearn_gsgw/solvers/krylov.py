@@ -10,8 +10,9 @@ from .verification import RESIDUAL_TOL, residual_norms
 
 __all__ = ["block_krylov_eigenpairs"]
 
-#: Relative overlap with the basis above which a block is re-orthogonalized.
-_REORTHOGONALIZE = 1e-12
+#: Bytes of the basis re-orthogonalized against at a time: a chunk small enough to stay in a
+#: core's cache between its two uses (the projection, then the update).
+_CHUNK_BYTES = 2**20
 
 #: Predicted / exact residual below which the exact residual is at its rounding floor.
 _FLOOR = 1e-2
@@ -319,16 +320,16 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     In exact arithmetic ``C P_i`` is orthogonal to every basis vector but those
     from ``previous`` on (the previous block, or all kept Ritz vectors right
     after a restart), so the Gram-Schmidt pass runs over those only. With
-    ``measure``, the overlaps with the whole basis are then measured, and a second
-    pass over it removes them when round-off has made them exceed ``1e-12`` of the
-    block's norm (a sampled form of partial reorthogonalization: the loss of
-    orthogonality grows slowly, block by block, by a factor of about 100 per block on
-    meshes, so before the first restart a block right after a corrected one starts near
-    ``1e-16`` and is not measured; after a restart, with converged Ritz vectors in the
-    basis, it grows faster and every block is measured).
+    ``measure``, a second pass over the whole basis (:func:`_reorthogonalize`) measures
+    and removes the overlaps that round-off has left, a sampled form of partial
+    reorthogonalization: the loss of orthogonality grows slowly, block by block, by a
+    factor of about 100 per block on meshes, so before the first restart a block right
+    after a re-orthogonalized one starts near ``1e-16`` and is not measured; after a
+    restart, with converged Ritz vectors in the basis, it grows faster and every block is
+    measured.
 
     Returns ``(filled, filled + width, measure_next)``: ``measure_next`` is False only
-    after a block that was corrected while its overlap was below ``1e-9``.
+    after a re-orthogonalized block whose overlap was at most ``1e-9`` of its norm.
     """
     width = filled - done
     scratch = apply_c.buffers(width)[3]
@@ -340,16 +341,33 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     _deflate(Yt, constant, scratch)
     measure_next = True
     if measure:
-        basis = Qt[:filled]
-        correction = (Yt @ basis.T).T
-        overlap = np.abs(correction).max() / np.linalg.norm(Yt, axis=1).min()
-        if overlap > _REORTHOGONALIZE:
-            Yt -= np.matmul(correction.T, basis, out=scratch)
-            coefficients += correction
-            measure_next = overlap > _MEASURE_ALWAYS
+        norm = np.linalg.norm(Yt, axis=1).min()
+        correction = _reorthogonalize(Yt, Qt[:filled], scratch)
+        coefficients += correction
+        overlap = np.abs(correction).max() / norm
+        measure_next = overlap > _MEASURE_ALWAYS
     H[:filled, done:filled] = coefficients
     H[done:filled, :filled] = coefficients.T
     R = _orthonormal_rows(Yt, out=Qt[filled:filled + width])
     H[filled:filled + width, done:filled] = R
     H[done:filled, filled:filled + width] = R.T
     return filled, filled + width, measure_next
+
+
+def _reorthogonalize(Yt, basis, scratch):
+    """``Y <- Y - Q Q^T Y`` for the rows ``Y^T``, against the rows ``Q^T`` of ``basis``, in
+    place; returns the coefficients ``Q^T Y``, shape ``(len(basis), len(Yt))``.
+
+    The basis is taken a chunk of rows at a time (block modified Gram-Schmidt):
+    ``C_J = Q_J^T Y``, then ``Y <- Y - Q_J C_J`` while ``Q_J`` is still in cache, so the
+    basis is read from memory once instead of twice; at least as accurate as one
+    classical pass over the whole basis. ``scratch``: an array of ``Yt``'s shape.
+    """
+    rows = max(4, _CHUNK_BYTES // (8 * basis.shape[1]))
+    coefficients = np.empty((basis.shape[0], Yt.shape[0]))
+    for start in range(0, basis.shape[0], rows):
+        chunk = basis[start:start + rows]
+        projection = np.matmul(Yt, chunk.T)  # (width, rows)
+        coefficients[start:start + rows] = projection.T
+        Yt -= np.matmul(projection, chunk, out=scratch)
+    return coefficients
