@@ -337,21 +337,29 @@ def test_a_tolerance_below_the_rounding_floor_stops_there(bumpy_operators, dense
     np.testing.assert_allclose(values[1:], dense_reference[0][1:12], rtol=1e-12)
 
 
-@pytest.mark.parametrize("chunk_bytes", [8 * 64 * 5, 2**20])
-def test_reorthogonalize_by_chunks_matches_one_classical_pass(monkeypatch, chunk_bytes):
-    """Block modified Gram-Schmidt over chunks of the basis (here of 5 rows of 64 entries,
-    with a last partial chunk, and all 23 rows at once) against the naive ``Y - Q Q^T Y``:
-    the chunks are orthogonal to each other, so the coefficients are ``Q^T Y`` too."""
+@pytest.mark.parametrize("chunk_bytes", [8 * 64 * 5, 2**20, 8 * 64 * 3])
+def test_reorthogonalize_matches_one_classical_pass(monkeypatch, chunk_bytes):
+    """The second Gram-Schmidt pass against the naive ``Y - Q Q^T Y``: block modified
+    Gram-Schmidt over chunks of 5 rows of 64 entries (with a last partial chunk) or all 23
+    rows at once (the chunks are orthogonal to each other, so the coefficients are ``Q^T Y``
+    too), and, with room for fewer than 4 rows, the classical measure-then-correct pass,
+    which leaves overlaps below 1e-12 of the block's norm."""
     monkeypatch.setattr(krylov, "_CHUNK_BYTES", chunk_bytes)
     rng = np.random.default_rng(5)
     basis = np.linalg.qr(rng.standard_normal((64, 23)))[0].T.copy()  # 23 orthonormal rows
     Yt = rng.standard_normal((4, 64))
     expected_coefficients = basis @ Yt.T
     expected = Yt - expected_coefficients.T @ basis
-    coefficients = krylov._reorthogonalize(Yt, basis, np.empty_like(Yt))
+    norm = np.linalg.norm(Yt, axis=1).min()
+    coefficients = krylov._reorthogonalize(Yt, basis, norm, np.empty_like(Yt))
     np.testing.assert_allclose(coefficients, expected_coefficients, rtol=0, atol=1e-13)
     np.testing.assert_allclose(Yt, expected, rtol=0, atol=1e-13)
     assert np.abs(basis @ Yt.T).max() < 1e-14
+    again = krylov._reorthogonalize(Yt, basis, norm, np.empty_like(Yt))
+    if chunk_bytes < 8 * 64 * krylov._CHUNK_ROWS:
+        assert again is None  # the classical pass leaves what is below the threshold
+    else:
+        assert np.abs(again).max() < 1e-14
 
 
 def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):

@@ -14,6 +14,13 @@ __all__ = ["block_krylov_eigenpairs"]
 #: core's cache between its two uses (the projection, then the update).
 _CHUNK_BYTES = 2**20
 
+#: Fewest basis vectors per chunk; with longer vectors the basis is measured in one pass and
+#: the overlaps removed in a second one, only where they exceed ``_REORTHOGONALIZE``.
+_CHUNK_ROWS = 4
+
+#: Relative overlap with the basis above which the classical second pass corrects a block.
+_REORTHOGONALIZE = 1e-12
+
 #: Predicted / exact residual below which the exact residual is at its rounding floor.
 _FLOOR = 1e-2
 
@@ -342,10 +349,10 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     measure_next = True
     if measure:
         norm = np.linalg.norm(Yt, axis=1).min()
-        correction = _reorthogonalize(Yt, Qt[:filled], scratch)
-        coefficients += correction
-        overlap = np.abs(correction).max() / norm
-        measure_next = overlap > _MEASURE_ALWAYS
+        correction = _reorthogonalize(Yt, Qt[:filled], norm, scratch)
+        if correction is not None:
+            coefficients += correction
+            measure_next = np.abs(correction).max() / norm > _MEASURE_ALWAYS
     H[:filled, done:filled] = coefficients
     H[done:filled, :filled] = coefficients.T
     R = _orthonormal_rows(Yt, out=Qt[filled:filled + width])
@@ -354,16 +361,26 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     return filled, filled + width, measure_next
 
 
-def _reorthogonalize(Yt, basis, scratch):
+def _reorthogonalize(Yt, basis, norm, scratch):
     """``Y <- Y - Q Q^T Y`` for the rows ``Y^T``, against the rows ``Q^T`` of ``basis``, in
-    place; returns the coefficients ``Q^T Y``, shape ``(len(basis), len(Yt))``.
+    place; returns the coefficients ``Q^T Y`` (shape ``(len(basis), len(Yt))``), or None
+    where they were left.
 
-    The basis is taken a chunk of rows at a time (block modified Gram-Schmidt):
-    ``C_J = Q_J^T Y``, then ``Y <- Y - Q_J C_J`` while ``Q_J`` is still in cache, so the
-    basis is read from memory once instead of twice; at least as accurate as one
-    classical pass over the whole basis. ``scratch``: an array of ``Yt``'s shape.
+    When at least ``_CHUNK_ROWS`` basis vectors fit in ``_CHUNK_BYTES``, the basis is taken
+    a chunk of rows at a time (block modified Gram-Schmidt): ``C_J = Q_J^T Y``, then ``Y <-
+    Y - Q_J C_J`` while ``Q_J`` is still in cache, so the basis is read from memory once;
+    this is at least as accurate as one classical pass. With longer vectors (no cache
+    reuse), ``Q^T Y`` is measured in one pass and removed in a second only if its largest
+    entry exceeds ``_REORTHOGONALIZE * norm`` (``norm``: the smallest row norm of ``Y``).
+    ``scratch``: an array of ``Yt``'s shape.
     """
-    rows = max(4, _CHUNK_BYTES // (8 * basis.shape[1]))
+    rows = _CHUNK_BYTES // (8 * basis.shape[1])
+    if rows < _CHUNK_ROWS:
+        coefficients = (Yt @ basis.T).T
+        if np.abs(coefficients).max() <= _REORTHOGONALIZE * norm:
+            return None
+        Yt -= np.matmul(coefficients.T, basis, out=scratch)
+        return coefficients
     coefficients = np.empty((basis.shape[0], Yt.shape[0]))
     for start in range(0, basis.shape[0], rows):
         chunk = basis[start:start + rows]
