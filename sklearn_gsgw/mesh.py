@@ -420,7 +420,7 @@ class _HalfEdges:
         each vertex: corners of one vertex are linked across every shared edge."""
         i, j = self.pairs[:, 0], self.pairs[:, 1]
         same = self.same_direction
-        if np.all(self.uses <= 2) and not same.any():
+        if self.manifold.all() and not same.any():  # no edge of 3+ triangles, oriented
             return self._oriented_fans_per_vertex(i, j, m)
         hi, hj = self.head_corner(i), self.head_corner(j)
         n_corners = 3 * self.n_faces
