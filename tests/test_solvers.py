@@ -337,29 +337,32 @@ def test_a_tolerance_below_the_rounding_floor_stops_there(bumpy_operators, dense
     np.testing.assert_allclose(values[1:], dense_reference[0][1:12], rtol=1e-12)
 
 
-@pytest.mark.parametrize("chunk_bytes", [8 * 64 * 5, 2**20, 8 * 64 * 3])
-def test_reorthogonalize_matches_one_classical_pass(monkeypatch, chunk_bytes):
-    """The second Gram-Schmidt pass against the naive ``Y - Q Q^T Y``: block modified
-    Gram-Schmidt over chunks of 5 rows of 64 entries (with a last partial chunk) or all 23
-    rows at once (the chunks are orthogonal to each other, so the coefficients are ``Q^T Y``
-    too), and, with room for fewer than 4 rows, the classical measure-then-correct pass,
-    which leaves overlaps below 1e-12 of the block's norm."""
-    monkeypatch.setattr(krylov, "_CHUNK_BYTES", chunk_bytes)
+def test_reorthogonalize_matches_one_classical_pass():
+    """The second Gram-Schmidt pass against the naive ``Y - Q Q^T Y``: a block left with
+    overlaps of 1e-8 by a first pass comes out orthogonal to the basis to working
+    precision, and the coefficients it returns are those overlaps."""
     rng = np.random.default_rng(5)
     basis = np.linalg.qr(rng.standard_normal((64, 23)))[0].T.copy()  # 23 orthonormal rows
     Yt = rng.standard_normal((4, 64))
+    Yt -= (basis @ Yt.T).T @ basis
+    Yt += 1e-8 * rng.standard_normal((4, 23)) @ basis  # what a first pass may leave
     expected_coefficients = basis @ Yt.T
     expected = Yt - expected_coefficients.T @ basis
-    norm = np.linalg.norm(Yt, axis=1).min()
-    coefficients = krylov._reorthogonalize(Yt, basis, norm, np.empty_like(Yt))
-    np.testing.assert_allclose(coefficients, expected_coefficients, rtol=0, atol=1e-13)
-    np.testing.assert_allclose(Yt, expected, rtol=0, atol=1e-13)
-    assert np.abs(basis @ Yt.T).max() < 1e-14
-    again = krylov._reorthogonalize(Yt, basis, norm, np.empty_like(Yt))
-    if chunk_bytes < 8 * 64 * krylov._CHUNK_ROWS:
-        assert again is None  # the classical pass leaves what is below the threshold
-    else:
-        assert np.abs(again).max() < 1e-14
+    coefficients = krylov._reorthogonalize(Yt, basis, np.empty_like(Yt))
+    np.testing.assert_allclose(coefficients, expected_coefficients, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(Yt, expected, rtol=0, atol=1e-15)
+    assert np.abs(basis @ Yt.T).max() < 1e-15
+
+
+@pytest.mark.parametrize("k, basis", [(31, None), (60, 120)])
+def test_block_krylov_vectors_are_a_orthonormal_to_working_precision(bumpy_operators, k, basis):
+    """With the second pass always applied to the blocks it measures, the eigenvectors are
+    A-orthonormal to a few units of round-off, with and without restarts (a second pass
+    that leaves overlaps below 1e-12 of the norm gives 1e-13 to 2e-13 here)."""
+    W, a = bumpy_operators
+    values, vectors = krylov.block_krylov_eigenpairs(W, a, k, _factor("cholespy", W, a),
+                                                     basis=basis)
+    assert solvers.a_orthonormality_error(a, vectors) <= 2e-14
 
 
 def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):

@@ -10,17 +10,6 @@ from .verification import RESIDUAL_TOL, residual_norms
 
 __all__ = ["block_krylov_eigenpairs"]
 
-#: Bytes of the basis re-orthogonalized against at a time: a chunk small enough to stay in a
-#: core's cache between its two uses (the projection, then the update).
-_CHUNK_BYTES = 2**20
-
-#: Fewest basis vectors per chunk; with longer vectors the basis is measured in one pass and
-#: the overlaps removed in a second one, only where they exceed ``_REORTHOGONALIZE``.
-_CHUNK_ROWS = 4
-
-#: Relative overlap with the basis above which the classical second pass corrects a block.
-_REORTHOGONALIZE = 1e-12
-
 #: Predicted / exact residual below which the exact residual is at its rounding floor.
 _FLOOR = 1e-2
 
@@ -349,10 +338,9 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     measure_next = True
     if measure:
         norm = np.linalg.norm(Yt, axis=1).min()
-        correction = _reorthogonalize(Yt, Qt[:filled], norm, scratch)
-        if correction is not None:
-            coefficients += correction
-            measure_next = np.abs(correction).max() / norm > _MEASURE_ALWAYS
+        correction = _reorthogonalize(Yt, Qt[:filled], scratch)
+        coefficients += correction
+        measure_next = np.abs(correction).max() / norm > _MEASURE_ALWAYS
     H[:filled, done:filled] = coefficients
     H[done:filled, :filled] = coefficients.T
     R = _orthonormal_rows(Yt, out=Qt[filled:filled + width])
@@ -361,30 +349,15 @@ def _expand(Qt, H, previous, done, filled, apply_c, constant, measure=True):
     return filled, filled + width, measure_next
 
 
-def _reorthogonalize(Yt, basis, norm, scratch):
+def _reorthogonalize(Yt, basis, scratch):
     """``Y <- Y - Q Q^T Y`` for the rows ``Y^T``, against the rows ``Q^T`` of ``basis``, in
-    place; returns the coefficients ``Q^T Y`` (shape ``(len(basis), len(Yt))``), or None
-    where they were left.
+    place; returns the coefficients ``Q^T Y`` (shape ``(len(basis), len(Yt))``).
 
-    When at least ``_CHUNK_ROWS`` basis vectors fit in ``_CHUNK_BYTES``, the basis is taken
-    a chunk of rows at a time (block modified Gram-Schmidt): ``C_J = Q_J^T Y``, then ``Y <-
-    Y - Q_J C_J`` while ``Q_J`` is still in cache, so the basis is read from memory once;
-    this is at least as accurate as one classical pass. With longer vectors (no cache
-    reuse), ``Q^T Y`` is measured in one pass and removed in a second only if its largest
-    entry exceeds ``_REORTHOGONALIZE * norm`` (``norm``: the smallest row norm of ``Y``).
-    ``scratch``: an array of ``Yt``'s shape.
+    The second pass of classical Gram-Schmidt ("twice is enough"): after the first pass
+    ``Y`` is orthogonal to the basis up to the round-off of that pass, and one more
+    projection and update, always applied, leave it orthogonal to working precision. Two
+    matrix products that each read the basis once; ``scratch``: an array of ``Yt``'s shape.
     """
-    rows = _CHUNK_BYTES // (8 * basis.shape[1])
-    if rows < _CHUNK_ROWS:
-        coefficients = (Yt @ basis.T).T
-        if np.abs(coefficients).max() <= _REORTHOGONALIZE * norm:
-            return None
-        Yt -= np.matmul(coefficients.T, basis, out=scratch)
-        return coefficients
-    coefficients = np.empty((basis.shape[0], Yt.shape[0]))
-    for start in range(0, basis.shape[0], rows):
-        chunk = basis[start:start + rows]
-        projection = np.matmul(Yt, chunk.T)  # (width, rows)
-        coefficients[start:start + rows] = projection.T
-        Yt -= np.matmul(projection, chunk, out=scratch)
+    coefficients = np.matmul(Yt, basis.T).T
+    Yt -= np.matmul(coefficients.T, basis, out=scratch)
     return coefficients
