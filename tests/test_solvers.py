@@ -365,6 +365,21 @@ def test_block_krylov_vectors_are_a_orthonormal_to_working_precision(bumpy_opera
     assert solvers.a_orthonormality_error(a, vectors) <= 2e-14
 
 
+@pytest.mark.parametrize("rank", [4, 3])
+def test_orthonormal_rows_is_a_qr_factorization(rank):
+    """Cholesky QR of a block of rows, and the Householder fallback for a rank-deficient
+    block: ``P^T`` has orthonormal rows, ``R`` is upper triangular, and ``Y = P R``."""
+    rng = np.random.default_rng(8)
+    Yt = rng.standard_normal((4, 50)) * np.array([[1.0], [1e3], [1e-3], [1.0]])
+    if rank < 4:
+        Yt[3] = Yt[0] - 2.0 * Yt[1]
+    out = np.empty_like(Yt)
+    R = krylov._orthonormal_rows(Yt, out)
+    np.testing.assert_allclose(out @ out.T, np.eye(4), atol=1e-12)
+    np.testing.assert_array_equal(R, np.triu(R))
+    np.testing.assert_allclose(R.T @ out, Yt, rtol=0, atol=1e-10 * np.abs(Yt).max())
+
+
 def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):
     """The worst-predicted pairs checked after a failed formation: the residuals of Ritz
     vectors A^{-1/2} Q s formed for a few columns of S equal residual_norms of the same

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 
 from .shift_invert import ShiftInvertOperator, shift, start_vectors
 from .verification import RESIDUAL_TOL, residual_norms
@@ -292,21 +293,19 @@ def _orthonormal_rows(Yt, out):
     """``Y = P R`` by Cholesky QR for the rows ``Y^T``: writes ``P^T`` into ``out``
     (an array of ``Yt``'s shape) and returns ``R``.
 
-    ``Y^T Y = L L^T`` gives ``R = L^T`` and ``P^T = L^{-1} Y^T`` (NumPy's LAPACK calls on
-    the small ``(r, r)`` matrices). Householder QR is used if ``Y^T Y`` is numerically
-    singular.
+    ``Y^T Y = L L^T`` gives ``R = L^T`` and ``P^T = L^{-1} Y^T``; the ``(r, r)`` factor and
+    its inverse are LAPACK's ``potrf`` and ``trtri`` (called directly: on a 4 x 4 matrix
+    the checks of the general wrappers cost more than the factorization). Householder QR
+    is used if ``Y^T Y`` is numerically singular.
     """
-    try:
-        L = np.linalg.cholesky(Yt @ Yt.T)
-        diagonal = np.abs(np.diagonal(L))
-        singular = diagonal.min() <= 1e-6 * diagonal.max()
-    except np.linalg.LinAlgError:
-        singular = True
-    if singular:
+    L, info = lapack.dpotrf(Yt @ Yt.T, lower=1)
+    diagonal = np.abs(np.diagonal(L))
+    if info != 0 or not diagonal.min() > 1e-6 * diagonal.max():
         P, R = np.linalg.qr(Yt.T)
         out[...] = P.T
         return R
-    np.matmul(np.linalg.inv(L), Yt, out=out)
+    inverse, info = lapack.dtrtri(L, lower=1)
+    np.matmul(inverse, Yt, out=out)
     return L.T
 
 
