@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -378,6 +380,54 @@ def test_orthonormal_rows_is_a_qr_factorization(rank):
     np.testing.assert_allclose(out @ out.T, np.eye(4), atol=1e-12)
     np.testing.assert_array_equal(R, np.triu(R))
     np.testing.assert_allclose(R.T @ out, Yt, rtol=0, atol=1e-10 * np.abs(Yt).max())
+
+
+class _NoisySolves:
+    """A factorization whose solves carry a relative error ``noise`` (an inaccurate factor)."""
+
+    def __init__(self, factor, noise):
+        self._factor, self._noise = factor, noise
+        self._rng = np.random.default_rng(3)
+
+    def solve(self, B, out=None):
+        X = self._factor.solve(B, out=out)
+        X *= 1.0 + self._noise * self._rng.standard_normal(X.shape)
+        return X
+
+
+@pytest.mark.parametrize("noise", [1e-7, 1e-5])
+def test_block_krylov_fails_fast_when_the_solves_are_inaccurate(bumpy_operators, noise):
+    """Solves accurate to only 1e-7 or 1e-5 cap the residuals above RESIDUAL_TOL: the
+    iteration reports that it stalled within a few hundred solves (the budget of 200
+    restarts is 23,232 here) instead of running out of restarts, and the dispatcher
+    then tries the next method."""
+    W, a = bumpy_operators
+    a = a / a.sum()
+    factor = _NoisySolves(_factor("cholespy", W, a), noise)
+    with pytest.raises(RuntimeError, match="stalled") as info:
+        krylov.block_krylov_eigenpairs(W, a, 31, factor)
+    n_solves = int(re.search(r"\((\d+) solves\)", str(info.value)).group(1))
+    assert n_solves < 1500
+
+
+def test_residual_at_its_rounding_floor_above_the_tolerance_is_a_stall():
+    """An exact residual 100 times above the predicted one is at its rounding floor: above
+    RESIDUAL_TOL that is a stall; below it, or while it still follows the prediction, not."""
+    with pytest.raises(RuntimeError, match="stalled"):
+        krylov._check_not_stalled(1e-5, None, 1e-9, 100)
+    krylov._check_not_stalled(1e-7, None, 1e-11, 100)  # at its floor, but verified
+    krylov._check_not_stalled(1e-5, None, 5e-6, 100)  # still following the prediction
+
+
+def test_stall_guard_leaves_a_slow_but_steady_iteration_alone(bumpy_operators, dense_reference):
+    """A basis barely larger than what a restart keeps (one block per restart) converges
+    slowly, the predicted residual halving only every few checks, and plateaus near 1 at
+    the start: neither is a stall."""
+    W, a = bumpy_operators
+    values, vectors, residuals = krylov.block_krylov_eigenpairs(
+        W, a, 31, _factor("cholespy", W, a), basis=40, return_residuals=True)
+    assert residuals.max() <= 1e-8
+    np.testing.assert_allclose(values[1:], dense_reference[0][1:31], rtol=1e-10)
 
 
 def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):

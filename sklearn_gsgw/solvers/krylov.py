@@ -17,6 +17,11 @@ _FLOOR = 1e-2
 #: A measured overlap above this (a fast loss of orthogonality) keeps every block measured.
 _MEASURE_ALWAYS = 1e-9
 
+#: Once the predicted residual is below ``_STALL_BELOW``, ``_STALL_CHECKS`` Rayleigh-Ritz checks
+#: in a row without halving it mean that the iteration has stalled.
+_STALL_BELOW = 1e-3
+_STALL_CHECKS = 20
+
 
 #: Vectors per block. CHOLMOD's simplicial triangular solves sweep the factor once for every
 #: 4 right-hand sides, so a solve of up to 4 vectors costs about one sweep (on bone meshes
@@ -51,7 +56,10 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8
     cost; once these are small, the original-pencil residuals
     (:func:`residual_norms`) are computed and the iteration stops when all are
     ``<= tol``, or when they have stopped following the predicted ones at their
-    rounding floor (:func:`_at_rounding_floor`; still ``<= 1e-6``). When the basis
+    rounding floor (:func:`_at_rounding_floor`; still ``<= 1e-6``). A floor above
+    ``1e-6``, or a predicted residual that has not halved in ``_STALL_CHECKS`` checks
+    once below ``_STALL_BELOW``, raises RuntimeError at once: the solves are not
+    accurate enough, and no number of restarts helps. When the basis
     holds ``basis`` vectors it restarts from the best ``k - 1 + block`` Ritz vectors
     and the pending block (Krylov-Schur). The basis is stored as the rows of a
     C-contiguous ``(basis + block, n)`` array ``Q^T``: the projections ``Q^T Y`` and
@@ -126,6 +134,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
     # on the predicted residuals (within about 1 % of the exact ones); tightened if optimistic
     threshold = 0.9 * tol
     skip, measure, last_check, first_formed = 0, True, None, None
+    best, checks_since_best = np.inf, 0
     for cycle in range(max_restarts):
         while True:
             previous, (done, filled, measure) = done, _expand(Qt, H, previous, done, filled,
@@ -142,6 +151,15 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
             pair_predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
                                                   theta[:wanted], typical_norm)
             predicted = pair_predicted.max()
+            if predicted <= 0.5 * best:
+                best, checks_since_best = predicted, 0
+            else:
+                checks_since_best += 1
+            if best <= _STALL_BELOW and checks_since_best >= _STALL_CHECKS:
+                raise RuntimeError(
+                    f"block Krylov stalled: the predicted residual has not halved in "
+                    f"{_STALL_CHECKS} checks, from {best:.1e} ({apply_c.n_solves} solves); the "
+                    "factorization's solves are not accurate enough")
             skip = _blocks_to_skip(predicted / threshold,
                                    _rate_per_block(last_check, (filled, predicted), block))
             last_check = (filled, predicted)
@@ -154,6 +172,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
                 residual = _ritz_residuals(W, a, Qt[:done], S[:, suspects], values[1 + suspects],
                                            sqrt_a).max()
                 formed = _converged(residual, tol, first_formed, predicted)
+                _check_not_stalled(residual, first_formed, predicted, apply_c.n_solves)
             if formed:
                 np.matmul(S[:, :keep].T, Qt[:done], out=ritz)
                 vectors = _pencil_vectors(constant, ritz[:wanted], sqrt_a)
@@ -161,6 +180,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
                 residual = residuals.max()
                 if _converged(residual, tol, first_formed, predicted):
                     return values, vectors, residuals
+                _check_not_stalled(residual, first_formed, predicted, apply_c.n_solves)
             if predicted <= threshold:
                 # a formation (or its suspects) failed: the exact residual is above the prediction
                 first_formed = first_formed or (predicted, residual)
@@ -213,6 +233,18 @@ def _converged(residual, tol, first_formed, predicted):
     verified (``<= RESIDUAL_TOL``) at its rounding floor (:func:`_at_rounding_floor`)."""
     return residual <= tol or (residual <= RESIDUAL_TOL
                                and _at_rounding_floor(first_formed, (predicted, residual)))
+
+
+def _check_not_stalled(residual, first_formed, predicted, n_solves):
+    """Raise RuntimeError when the exact residual ``residual`` is above ``RESIDUAL_TOL`` and
+    at its rounding floor (:func:`_at_rounding_floor`): more iterations cannot lower it (the
+    solves are not accurate enough), so the caller may try another method at once instead of
+    running out of restarts."""
+    if residual > RESIDUAL_TOL and _at_rounding_floor(first_formed, (predicted, residual)):
+        raise RuntimeError(
+            f"block Krylov stalled: the largest residual, {residual:.1e}, has stopped "
+            f"following the predicted {predicted:.1e} above {RESIDUAL_TOL:g} ({n_solves} "
+            "solves); the factorization's solves are not accurate enough")
 
 
 def _ritz_residuals(W, a, basis_rows, S, values, sqrt_a):
