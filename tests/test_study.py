@@ -238,7 +238,12 @@ def test_rank_capped_pca_whitens_and_drops_round_off_directions():
     pca = RankCappedPCA(n_components=10).fit(X)
     assert pca.rank_ == 4 and pca.n_components_ == 4
     Z = pca.transform(X)
-    np.testing.assert_allclose(np.cov(Z, rowvar=False), np.eye(4), atol=1e-8)
+    # the whitened scores of a direction 1e-9 times the largest carry the projection's
+    # round-off amplified by the condition number, eps * s_max / s_min = 2e-7 here (seen:
+    # 1.5e-8 on an AMD EPYC with OpenBLAS's Haswell kernels, below 1e-8 on an Intel Xeon)
+    s = pca.singular_values_
+    np.testing.assert_allclose(np.cov(Z, rowvar=False), np.eye(4),
+                               atol=10 * np.finfo(float).eps * s[0] / s[-1])
     # same subspace as scikit-learn's PCA: the projections agree up to the whitening
     from sklearn.decomposition import PCA
 
