@@ -336,7 +336,7 @@ def _orthonormal_rows(Yt, out):
         P, R = np.linalg.qr(Yt.T)
         out[...] = P.T
         return R
-    inverse, info = lapack.dtrtri(L, lower=1)
+    inverse, _ = lapack.dtrtri(L, lower=1)  # L is nonsingular: its diagonal was checked
     np.matmul(inverse, Yt, out=out)
     return L.T
 
