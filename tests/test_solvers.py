@@ -430,6 +430,23 @@ def test_stall_guard_leaves_a_slow_but_steady_iteration_alone(bumpy_operators, d
     np.testing.assert_allclose(values[1:], dense_reference[0][1:31], rtol=1e-10)
 
 
+@pytest.mark.parametrize("k, basis", [(2, None), (3, None), (31, 20)])
+def test_block_krylov_basis_has_room_for_a_restart(bumpy_operators, dense_reference, k, basis):
+    """The basis holds at least what a restart keeps plus one block: the default 5 (k - 1)
+    is only 5 vectors at k = 2 and a caller's basis may be smaller still; the iteration
+    (not a fallback) then converges to the dense reference."""
+    W, a = bumpy_operators
+    values, vectors, residuals = krylov.block_krylov_eigenpairs(
+        W, a, k, _factor("cholespy", W, a), basis=basis, return_residuals=True)
+    assert residuals.max() <= 1e-8
+    np.testing.assert_allclose(values[1:], dense_reference[0][1:k], rtol=1e-10)
+
+
+def test_two_eigenpairs_come_from_the_block_iteration(bumpy_operators):
+    W, a = bumpy_operators
+    assert solvers.solve_eigenpairs(W, a, 2).method == "cholespy+block"
+
+
 def test_ritz_residuals_of_a_subset_are_those_of_the_formed_vectors(bumpy_operators):
     """The worst-predicted pairs checked after a failed formation: the residuals of Ritz
     vectors A^{-1/2} Q s formed for a few columns of S equal residual_norms of the same

@@ -73,7 +73,8 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8
     are equal (relative spread ``<= 1e-9``), the iteration is repeated with blocks of two
     more vectors than that multiplicity.
 
-    ``block`` and ``basis`` default to :data:`BLOCK` and :func:`default_basis`.
+    ``block`` and ``basis`` default to :data:`BLOCK` and :func:`default_basis`; the basis
+    holds at least ``k - 1 + 2 block`` vectors (a restart's ``k - 1 + block`` and a block).
 
     Returns ``(eigenvalues, eigenvectors)`` in the pencil's terms,
     ``lambda = sigma + 1/mu`` and ``phi = A^{-1/2} psi``, and with
@@ -121,7 +122,8 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
     sigma = shift(a)
     wanted = k - 1
     keep = wanted + block
-    basis = min(basis or default_basis(k), n - block - 1)
+    # room for what a restart keeps and one more block (5 (k - 1) is less at k = 2)
+    basis = min(max(basis or default_basis(k), keep + block), n - block - 1)
     apply_c = ShiftInvertOperator(factor, a)
     Qt = np.zeros((basis + block, n))  # rows: the orthonormal basis vectors
     ritz = np.empty((keep, n))  # rows: the Ritz vectors, formed near convergence and at restarts
