@@ -158,10 +158,8 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
             else:
                 checks_since_best += 1
             if best <= _STALL_BELOW and checks_since_best >= _STALL_CHECKS:
-                raise RuntimeError(
-                    f"block Krylov stalled: the predicted residual has not halved in "
-                    f"{_STALL_CHECKS} checks, from {best:.1e} ({apply_c.n_solves} solves); the "
-                    "factorization's solves are not accurate enough")
+                raise _stalled(f"the predicted residual has not halved in {_STALL_CHECKS} "
+                               f"checks, from {best:.1e}", apply_c.n_solves)
             skip = _blocks_to_skip(predicted / threshold,
                                    _rate_per_block(last_check, (filled, predicted), block))
             last_check = (filled, predicted)
@@ -243,10 +241,14 @@ def _check_not_stalled(residual, first_formed, predicted, n_solves):
     solves are not accurate enough), so the caller may try another method at once instead of
     running out of restarts."""
     if residual > RESIDUAL_TOL and _at_rounding_floor(first_formed, (predicted, residual)):
-        raise RuntimeError(
-            f"block Krylov stalled: the largest residual, {residual:.1e}, has stopped "
-            f"following the predicted {predicted:.1e} above {RESIDUAL_TOL:g} ({n_solves} "
-            "solves); the factorization's solves are not accurate enough")
+        raise _stalled(f"the largest residual, {residual:.1e}, has stopped following the "
+                       f"predicted {predicted:.1e} above {RESIDUAL_TOL:g}", n_solves)
+
+
+def _stalled(detail, n_solves):
+    """The RuntimeError of an iteration that more restarts cannot help."""
+    return RuntimeError(f"block Krylov stalled: {detail} ({n_solves} solves); the "
+                        "factorization's solves are not accurate enough")
 
 
 def _ritz_residuals(W, a, basis_rows, S, values, sqrt_a):
