@@ -27,6 +27,7 @@ from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_ca
 from ._parallel import parallel_map
 from .mesh import TriMesh, enclosed_volume
 from .solvers import SOLVERS, solve_eigenpairs
+from .solvers.backends import backend_order
 
 __all__ = [
     "MeshRepairWarning",
@@ -846,6 +847,10 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
             pending.append((index, item, key))
         task = partial(_spectrum_of_item, params=params, memory=self.memory, func=func,
                        keep_bytes=spectrum_cache.max_bytes if use_cache else 0)
+        if pending:
+            # in the caller, before any work: a missing backend is reported at once, and its
+            # libraries are loaded before parallel_map inspects the BLAS pools
+            backend_order(self.solver)
         outputs = parallel_map(task, [(index, item) for index, item, _ in pending],
                                n_jobs=self.n_jobs, verbose=self.verbose, desc="LBO spectra")
         for (index, _, key), (result, spectrum, report, name) in zip(pending, outputs,

@@ -280,6 +280,30 @@ def test_verbose_shows_a_progress_bar(capsys):
     assert "LBO spectra" in capsys.readouterr().err
 
 
+def test_a_missing_backend_is_reported_before_any_mesh_is_processed(monkeypatch):
+    from sklearn_gsgw import mesh as mesh_module
+    from sklearn_gsgw.solvers import backends
+
+    def missing():
+        raise ImportError("solver='cholespy' needs the package cholespy: pip install cholespy")
+
+    checked = []
+    real_check = mesh_module.check_mesh
+
+    def counting_check(*args, **kwargs):
+        checked.append(1)
+        return real_check(*args, **kwargs)
+
+    monkeypatch.setattr(backends, "_cholespy", missing)
+    monkeypatch.setattr(mesh_module, "check_mesh", counting_check)
+    meshes = [make_icosphere(2), make_icosphere(3)]
+    with pytest.raises(ImportError, match="pip install cholespy"):
+        LBOSpectrum(n_eigs=4, solver="cholespy", cache=False).transform(meshes)
+    assert checked == []
+    spectra = LBOSpectrum(n_eigs=4, solver="auto", cache=False).transform(meshes)
+    assert len(checked) == 2 and spectra[0].eigenvalues.shape == (4,)
+
+
 # --------------------------------------------------------------------------- scikit-learn
 
 
