@@ -402,8 +402,11 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     else:
         _check_flippable(mesh)
         L = igl.intrinsic_delaunay_cotmatrix(V, F)[0]
-    W = sp.csr_matrix(-L)
-    W = ((W + W.T) * 0.5).tocsr()  # exact symmetry; libigl's is symmetric up to round-off
+    L = sp.csc_matrix(L)
+    # W = -(L + L^T) / 2: exact symmetry (libigl's L is symmetric up to round-off); the
+    # transpose of a CSC matrix is a CSR view, so one conversion and one sum
+    W = L.tocsr() + L.T
+    W.data *= -0.5
     a = np.asarray(igl.massmatrix(V, F, MASS_TYPES[mass]).diagonal(), dtype=np.float64)
     return W, a
 

@@ -122,7 +122,13 @@ def test_blockwise_checks_match_naive_formulas(bumpy_operators):
     area = a.sum()  # residuals in the surface's own unit 1 / area: scale-invariant
     naive = (np.linalg.norm(W @ vectors - (a[:, None] * vectors) * values, axis=0)
              / np.linalg.norm(a[:, None] * vectors, axis=0) / (1.0 / area + values))
+    before = vectors.copy()
     np.testing.assert_allclose(solvers.residual_norms(W, a, values, vectors), naive, rtol=1e-12)
+    np.testing.assert_array_equal(vectors, before)  # the checks work on copies
+    # fewer columns than a block, in Fortran order (as a caller may pass them)
+    np.testing.assert_allclose(
+        solvers.residual_norms(W, a, values[:5], np.asfortranarray(vectors[:, :5])), naive[:5],
+        rtol=1e-12)
     gram = vectors.T @ np.diag(a) @ vectors
     assert solvers.a_orthonormality_error(a, vectors) == pytest.approx(
         np.abs(gram - np.eye(40)).max(), rel=1e-12)

@@ -57,8 +57,8 @@ class CholespyFactor:
         self.n = K.shape[0]
         self._solver = cholespy.CholeskySolverD(
             self.n,
-            K.indptr.astype(np.int32),
-            K.indices.astype(np.int32),
+            K.indptr.astype(np.int32, copy=False),
+            K.indices.astype(np.int32, copy=False),
             np.ascontiguousarray(K.data, dtype=np.float64),
             cholespy.MatrixType.CSR,
         )

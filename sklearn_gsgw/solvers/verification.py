@@ -57,13 +57,21 @@ def residual_norms(W, a, eigenvalues, eigenvectors) -> np.ndarray:
         One relative residual per pair (Euclidean norms).
     """
     eigenvalues = np.asarray(eigenvalues, dtype=np.float64)
-    residuals = np.empty(eigenvalues.shape[0])
-    for start in range(0, eigenvalues.shape[0], _CHECK_BLOCK):
-        block = slice(start, start + _CHECK_BLOCK)
-        A_phi = a[:, None] * eigenvectors[:, block]
-        R = W @ eigenvectors[:, block]
-        R -= A_phi * eigenvalues[None, block]
-        residuals[block] = np.sqrt(_column_sq_norms(R) / _column_sq_norms(A_phi))
+    m, k = eigenvectors.shape
+    residuals = np.empty(k)
+    # two buffers for every block: contiguous copies, so that the sparse product copies
+    # nothing and the first call touches little new memory
+    buffers = np.empty((2, m * min(k, _CHECK_BLOCK)))
+    for start in range(0, k, _CHECK_BLOCK):
+        width = min(_CHECK_BLOCK, k - start)
+        phi, A_phi = (buffer[:m * width].reshape(m, width) for buffer in buffers)
+        np.copyto(phi, eigenvectors[:, start:start + width])
+        np.multiply(a[:, None], phi, out=A_phi)
+        mass_norms = _column_sq_norms(A_phi)
+        R = W @ phi
+        R -= np.multiply(A_phi, eigenvalues[None, start:start + width], out=A_phi)
+        residuals[start:start + width] = np.sqrt(_column_sq_norms(R) / mass_norms)
+        del R  # its memory serves the next block's product
     area = float(np.sum(a))
     return residuals * area / (1.0 + np.abs(eigenvalues) * area)
 
