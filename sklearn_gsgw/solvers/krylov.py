@@ -125,7 +125,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
     # room for what a restart keeps and one more block (5 (k - 1) is less at k = 2)
     basis = min(max(basis or default_basis(k), keep + block), n - block - 1)
     apply_c = ShiftInvertOperator(factor, a)
-    Qt = np.zeros((basis + block, n))  # rows: the orthonormal basis vectors
+    Qt = np.empty((basis + block, n))  # rows: the orthonormal basis vectors (written before read)
     ritz = np.empty((keep, n))  # rows: the Ritz vectors, formed near convergence and at restarts
     H = np.zeros((basis + block, basis + block))
     _orthonormal_rows(_deflate(start_vectors(n, block).T.copy(), constant), out=Qt[:block])
