@@ -59,7 +59,7 @@ def residual_norms(W, a, eigenvalues, eigenvectors) -> np.ndarray:
     eigenvalues = np.asarray(eigenvalues, dtype=np.float64)
     m, k = eigenvectors.shape
     residuals = np.empty(k)
-    # two buffers for every block: contiguous copies, so that the sparse product copies
+    # two buffers reused by every block: contiguous copies, so that the sparse product copies
     # nothing and the first call touches little new memory
     buffers = np.empty((2, m * min(k, _CHECK_BLOCK)))
     for start in range(0, k, _CHECK_BLOCK):
