@@ -851,9 +851,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         task = partial(_spectrum_of_item, params=params, memory=self.memory, func=func,
                        keep_bytes=spectrum_cache.max_bytes if use_cache else 0)
         if pending:
-            # in the caller, before any work: a missing backend is reported at once, and its
-            # libraries are loaded before parallel_map inspects the BLAS pools
-            backend_order(self.solver)
+            self._resolve_backend()
         outputs = parallel_map(task, [(index, item) for index, item, _ in pending],
                                n_jobs=self.n_jobs, verbose=self.verbose, desc="LBO spectra")
         for (index, _, key), (result, spectrum, report, name) in zip(pending, outputs,
@@ -874,6 +872,12 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
             if report is not None:
                 warnings.warn(_repair_message(name, report), MeshRepairWarning, stacklevel=3)
         return results
+
+    def _resolve_backend(self) -> None:
+        """Import the factorization backend in the caller, before any mesh is processed: a
+        missing one is reported at once, and its libraries are loaded before
+        :func:`~sklearn_gsgw._parallel.parallel_map` inspects the BLAS pools."""
+        backend_order(self.solver)
 
     @staticmethod
     def _take(spectrum, index, func, results, repairs) -> None:

@@ -79,6 +79,7 @@ def study_spectra(lbo, meshes, *, keep_all, on_error):
         The message of each mesh that cannot be read or solved, else None.
     """
     lbo.fit(meshes)
+    lbo._resolve_backend()  # before the workers start, as LBOSpectrum.transform does
     # no in-memory spectrum cache in the workers: they return O(k) summaries, and a cache
     # would keep every full spectrum alive beside them (up to its bound, per process)
     worker = clone(lbo).set_params(n_jobs=1, verbose=0, cache=False)
