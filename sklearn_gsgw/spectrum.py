@@ -20,11 +20,11 @@ from numbers import Integral
 import igl
 import numpy as np
 import scipy.sparse as sp
-from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
-from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
+from sklearn.base import BaseEstimator, TransformerMixin
 
 from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_cache
 from ._parallel import parallel_map
+from ._params import HasMethods, Interval, Options, check_params
 from .mesh import TriMesh, enclosed_volume
 from .solvers import SOLVERS, solve_eigenpairs
 from .solvers.backends import backend_order
@@ -715,13 +715,13 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
     array([0., 2., 2., 2.])
     """
 
-    _parameter_constraints: dict = {
+    _constraints: dict = {
         "n_eigs": [Interval(Integral, 1, None, closed="left")],
-        "mass": [StrOptions(set(MASS_TYPES))],
-        "laplacian": [StrOptions(set(LAPLACIANS))],
+        "mass": [Options(set(MASS_TYPES))],
+        "laplacian": [Options(set(LAPLACIANS))],
         "normalize_area": ["boolean"],
-        "solver": [StrOptions(set(SOLVERS))],
-        "on_invalid": [StrOptions({"raise", "repair"})],
+        "solver": [Options(set(SOLVERS))],
+        "on_invalid": [Options({"raise", "repair"})],
         "n_jobs": [Integral, None],
         "verbose": ["verbose"],
         "memory": [None, str, os.PathLike, HasMethods(["cache"])],
@@ -753,7 +753,6 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         self.memory = memory
         self.cache = cache
 
-    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X=None, y=None):
         """Validate the parameters and the input list; the spectra are computed in
         :meth:`transform`.
@@ -769,6 +768,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         -------
         self
         """
+        check_params(self)
         self.n_meshes_seen_ = 0 if X is None else len(self._meshes(X))
         return self
 
@@ -829,7 +829,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
 
     def _map_spectra(self, X, func):
         """:meth:`map_spectra`, called by the public methods (warnings point at their caller)."""
-        self._validate_params()
+        check_params(self)
         items = self._meshes(X)
         params = self._spectrum_params()
         use_cache = bool(self.cache) and spectrum_cache.max_bytes > 0

@@ -11,10 +11,10 @@ from joblib import Memory
 from sklearn.base import clone
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import FunctionTransformer
-from sklearn.utils._param_validation import InvalidParameterError
 
 from sklearn_gsgw import solvers, spectrum
 from sklearn_gsgw._cache import spectrum_cache
+from sklearn_gsgw._params import InvalidParameterError
 from sklearn_gsgw.datasets import make_icosphere
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.mesh import TriMesh

@@ -18,12 +18,12 @@ from sklearn.base import clone
 from sklearn.decomposition import PCA
 from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
 from sklearn.pipeline import Pipeline
-from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 from statsmodels.multivariate.manova import MANOVA
 from statsmodels.stats.multitest import multipletests
 
 from sklearn_gsgw import stats as gstats
+from sklearn_gsgw._params import InvalidParameterError
 from sklearn_gsgw.stats import (
     GroupShapeTest,
     WholeDataSplit,

@@ -11,12 +11,12 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
-from sklearn.utils._param_validation import InvalidParameterError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 from statsmodels.stats.multitest import multipletests
 from threadpoolctl import threadpool_limits
 
 import sklearn_gsgw.spectrum as spectrum_module
+from sklearn_gsgw._params import InvalidParameterError
 from sklearn_gsgw.datasets import make_carpal_cohort, make_sphere
 from sklearn_gsgw.descriptors import GSGWTransformer
 from sklearn_gsgw.spectrum import LBOSpectrum

@@ -25,10 +25,10 @@ from functools import partial
 from numbers import Integral
 
 import numpy as np
-from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
-from sklearn.utils._param_validation import HasMethods, Interval
+from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
+from .._params import HasMethods, Interval, check_params
 from ..spectrum import SETTINGS_KEYS, Spectrum, SpectrumSummary, check_shape_list, shape_name
 
 __all__ = ["SpectralDescriptor", "shape_name"]
@@ -77,7 +77,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
     when ``fit`` ran: ``set_params`` after ``fit`` takes effect at the next ``fit``.
     """
 
-    _parameter_constraints: dict = {
+    _constraints: dict = {
         "n_eigs": [Interval(Integral, 1, None, closed="left"), None],
         "spectrum": [HasMethods(["fit", "transform"]), None],
     }
@@ -108,7 +108,6 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         """The output feature names, in column order."""
 
     # -- scikit-learn API ---------------------------------------------------------------
-    @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None):
         """Learn the population-level parameters from a list of spectra or meshes.
 
@@ -122,10 +121,10 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         -------
         self
         """
+        check_params(self)
         self._fit(X)
         return self
 
-    @_fit_context(prefer_skip_nested_validation=False)
     def fit_transform(self, X, y=None):
         """Fit, then describe ``X``; computes the spectra of mesh inputs only once.
 
@@ -133,6 +132,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         -------
         ndarray of shape (n_shapes, ``n_features_out_``)
         """
+        check_params(self)
         return self._output(self._fit(X))
 
     def transform(self, X):

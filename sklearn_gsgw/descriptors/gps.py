@@ -5,8 +5,8 @@ from __future__ import annotations
 from numbers import Integral
 
 import numpy as np
-from sklearn.utils._param_validation import Interval
 
+from .._params import Interval
 from ._base import SpectralDescriptor, check_connected
 
 __all__ = ["GPSEmbedding"]
@@ -43,8 +43,8 @@ class GPSEmbedding(SpectralDescriptor):
         If a surface has ``lambda_2 ~ 0`` (disconnected), or ``n_components >= n_eigs_``.
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
         "n_components": [Interval(Integral, 1, None, closed="left"), None],
     }
     _min_eigs = 2

@@ -20,8 +20,8 @@ import warnings
 from numbers import Integral, Real
 
 import numpy as np
-from sklearn.utils._param_validation import Interval, StrOptions
 
+from .._params import Interval, Options, check_params
 from ..spectrum import Spectrum
 from ._base import SpectralDescriptor, shape_name
 from .kernels import KERNELS, Kernel, gsgw_feature_names, gsgw_kernel_matrix
@@ -104,11 +104,11 @@ class GSGWTransformer(SpectralDescriptor):
     (1, 495)
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
         "resolution": [Interval(Integral, 1, None, closed="left")],
-        "weighting": [StrOptions({"seed", "normalized"})],
-        "kernel": [StrOptions(set(KERNELS)), Kernel],
+        "weighting": [Options({"seed", "normalized"})],
+        "kernel": [Options(set(KERNELS)), Kernel],
         "lpfactor": [Interval(Real, 1, None, closed="neither")],
     }
     _min_eigs = 2
@@ -157,7 +157,7 @@ class GSGWTransformer(SpectralDescriptor):
         -------
         ndarray of shape (m, p)
         """
-        self._validate_params()
+        check_params(self)
         if not isinstance(spectrum, Spectrum):
             raise TypeError(
                 f"local_signatures expects a Spectrum, got {type(spectrum).__name__}; "

@@ -13,8 +13,8 @@ from __future__ import annotations
 from numbers import Integral, Real
 
 import numpy as np
-from sklearn.utils._param_validation import Interval
 
+from .._params import Interval
 from ._base import (
     SpectralDescriptor,
     fixed_grid,
@@ -52,8 +52,8 @@ class HKS(SpectralDescriptor):
     n_eigs_, n_features_out_, spectrum_
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
         "n_times": [Interval(Integral, 1, None, closed="left")],
         "times": ["array-like", None],
     }
@@ -124,8 +124,8 @@ class SIHKS(SpectralDescriptor):
     of meshes holds all its spectra until ``transform`` returns.
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
         "alpha": [Interval(Real, 1, None, closed="neither")],
         "tau_step": [Interval(Real, 0, None, closed="neither")],
         "taus": ["array-like", None],

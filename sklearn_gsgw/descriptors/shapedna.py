@@ -11,8 +11,8 @@ from __future__ import annotations
 from numbers import Integral
 
 import numpy as np
-from sklearn.utils._param_validation import Interval, StrOptions
 
+from .._params import Interval, Options
 from ..mesh import enclosed_volume
 from ._base import SpectralDescriptor, shape_name
 
@@ -43,9 +43,9 @@ class ShapeDNA(SpectralDescriptor):
     spectrum : LBOSpectrum or None, default=None
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
-        "normalization": [StrOptions({"area", "volume"}), None],
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
+        "normalization": [Options({"area", "volume"}), None],
         "reweight": ["boolean"],
     }
     _min_eigs = 2
@@ -117,8 +117,8 @@ class CShapeDNA(SpectralDescriptor):
     spectrum : LBOSpectrum or None, default=None
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
         "n_frequencies": [Interval(Integral, 1, None, closed="left")],
     }
     _min_eigs = 3

@@ -5,8 +5,8 @@ from __future__ import annotations
 from numbers import Integral, Real
 
 import numpy as np
-from sklearn.utils._param_validation import Interval
 
+from .._params import Interval
 from ._base import (
     SpectralDescriptor,
     check_connected,
@@ -64,8 +64,8 @@ class WKS(SpectralDescriptor):
     (``LBOSpectrum(normalize_area=True)``) to avoid it.
     """
 
-    _parameter_constraints: dict = {
-        **SpectralDescriptor._parameter_constraints,
+    _constraints: dict = {
+        **SpectralDescriptor._constraints,
         "n_energies": [Interval(Integral, 2, None, closed="left")],
         "energies": ["array-like", None],
         "sigma_factor": [Interval(Real, 0, None, closed="neither")],

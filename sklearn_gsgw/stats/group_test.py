@@ -13,10 +13,10 @@ from numbers import Integral
 
 import numpy as np
 import pandas as pd
-from sklearn.base import BaseEstimator, _fit_context
-from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from .._params import Interval, Options, check_params
 from . import manova as _manova
 from . import permanova as _permanova
 from .design import (
@@ -242,13 +242,13 @@ class GroupShapeTest(BaseEstimator):
     (reduce with PCA first).
     """
 
-    _parameter_constraints = {
-        "test": [StrOptions({"manova", "permanova"})],
-        "statistic": [StrOptions(set(STATISTICS))],
+    _constraints = {
+        "test": [Options({"manova", "permanova"})],
+        "statistic": [Options(set(STATISTICS))],
         "metric": [str, callable],
         "n_permutations": [Interval(Integral, 1, None, closed="left")],
-        "score_pvalue": [StrOptions({"manova", "permutation"})],
-        "tie_break": [StrOptions({"manova"}), None],
+        "score_pvalue": [Options({"manova", "permutation"})],
+        "tie_break": [Options({"manova"}), None],
         "random_state": ["random_state", np.random.Generator],
     }
 
@@ -270,7 +270,6 @@ class GroupShapeTest(BaseEstimator):
         tags.input_tags.pairwise = self.test == "permanova" and self.metric == "precomputed"
         return tags
 
-    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y, covariates=None):
         """Run the test of the group term (and, for three or more groups, the pairwise tests).
 
@@ -289,6 +288,7 @@ class GroupShapeTest(BaseEstimator):
         -------
         self : GroupShapeTest
         """
+        check_params(self)
         X, y = validate_data(self, X, y, dtype=np.float64, ensure_min_samples=2)
         classes, codes, counts = check_groups(y)
         encoded = encode_covariates(covariates, len(codes))

@@ -9,11 +9,11 @@ from sklearn.base import (
     BaseEstimator,
     ClassNamePrefixFeaturesOutMixin,
     TransformerMixin,
-    _fit_context,
 )
-from sklearn.utils._param_validation import Interval
 from sklearn.utils.extmath import svd_flip
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from .._params import Interval, check_params
 
 __all__ = ["RankCappedPCA"]
 
@@ -67,7 +67,7 @@ class RankCappedPCA(ClassNamePrefixFeaturesOutMixin, TransformerMixin, BaseEstim
         Only when X has string column names.
     """
 
-    _parameter_constraints = {
+    _constraints = {
         "n_components": [Interval(Integral, 1, None, closed="left")],
         "rtol": [Interval(Real, 0, None, closed="left"), None],
         "whiten": ["boolean"],
@@ -78,9 +78,9 @@ class RankCappedPCA(ClassNamePrefixFeaturesOutMixin, TransformerMixin, BaseEstim
         self.rtol = rtol
         self.whiten = whiten
 
-    @_fit_context(prefer_skip_nested_validation=True)
     def fit(self, X, y=None):
         """Fit on X of shape (n_samples, n_features); returns self."""
+        check_params(self)
         X = validate_data(self, X, dtype=np.float64)
         self.mean_ = X.mean(axis=0)
         U, s, Vt = np.linalg.svd(X - self.mean_, full_matrices=False)
