@@ -162,7 +162,7 @@ def test_enclosed_volume_refuses_an_inconsistently_oriented_mesh():
 def test_volume_normalization_refuses_an_inconsistently_oriented_mesh():
     """ShapeDNA(normalization="volume") returned 2.9e-10 instead of 5.17 for such a sphere."""
     from sklearn_gsgw.descriptors import ShapeDNA
-    from sklearn_gsgw.spectrum import LBOSpectrum
+    from sklearn_gsgw.spectrum import LBOSpectrum, MeshRepairWarning
 
     spectrum = LBOSpectrum(n_eigs=6).fit_transform([SPHERE])[0]
     good = ShapeDNA(normalization="volume").fit_transform([spectrum])
@@ -172,7 +172,8 @@ def test_volume_normalization_refuses_an_inconsistently_oriented_mesh():
                                          r"oriented.*use normalization='area'"):
         ShapeDNA(normalization="volume").fit_transform([bad])
     # repaired first, the mesh gives the descriptor of the original sphere
-    repaired = LBOSpectrum(n_eigs=6, on_invalid="repair").fit_transform([bad.mesh])[0]
+    with pytest.warns(MeshRepairWarning, match="flipped.vtk: .* triangles reoriented"):
+        repaired = LBOSpectrum(n_eigs=6, on_invalid="repair").fit_transform([bad.mesh])[0]
     np.testing.assert_allclose(ShapeDNA(normalization="volume").fit_transform([repaired]),
                                good, rtol=1e-8)
 
