@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import ast
+import importlib
+import inspect
 import math
 import os
 from numbers import Integral, Real
@@ -11,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sklearn
-from sklearn.base import clone
+from sklearn.base import BaseEstimator, clone
 
 import sklearn_gsgw
 from sklearn_gsgw._params import (
@@ -22,20 +24,31 @@ from sklearn_gsgw._params import (
     check_params,
 )
 from sklearn_gsgw.datasets import make_icosphere
-from sklearn_gsgw.descriptors import (
-    HKS,
-    SIHKS,
-    WKS,
-    CShapeDNA,
-    GPSEmbedding,
-    GSGWTransformer,
-    ShapeDNA,
-)
+from sklearn_gsgw.descriptors import GSGWTransformer
 from sklearn_gsgw.spectrum import LBOSpectrum
 from sklearn_gsgw.stats import GroupShapeTest, RankCappedPCA
 
-ESTIMATORS = [LBOSpectrum(), GSGWTransformer(), GPSEmbedding(), ShapeDNA(), CShapeDNA(), HKS(),
-              WKS(), SIHKS(), GroupShapeTest(), RankCappedPCA()]
+
+def _public_estimators() -> list:
+    """A default instance of every public estimator class of the package."""
+    found = {}
+    for name in ("sklearn_gsgw", "sklearn_gsgw.descriptors", "sklearn_gsgw.stats"):
+        module = importlib.import_module(name)
+        for attribute in module.__all__:
+            value = getattr(module, attribute)
+            if (inspect.isclass(value) and issubclass(value, BaseEstimator)
+                    and not inspect.isabstract(value)):
+                found[value.__name__] = value
+    return [found[name]() for name in sorted(found)]
+
+
+ESTIMATORS = _public_estimators()
+
+
+def test_the_estimators_are_found():
+    names = {type(e).__name__ for e in ESTIMATORS}
+    assert {"LBOSpectrum", "GSGWTransformer", "ShapeDNA", "GroupShapeTest",
+            "RankCappedPCA"} <= names and len(names) == 10
 
 
 class _Nothing:
