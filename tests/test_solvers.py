@@ -269,26 +269,33 @@ def test_deterministic(bumpy_operators):
     np.testing.assert_array_equal(first.eigenvectors, second.eigenvectors)
 
 
-def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
-    """The Krylov relation predicts ||W phi - lambda A phi|| of every Ritz pair exactly."""
-    W, a = bumpy_operators
-    n, block = W.shape[0], 6
-    factor = _factor("cholespy", W, a)
-    apply_c = shift_invert.ShiftInvertOperator(factor, a)
+def _krylov_state(W, a, block, blocks):
+    """``(Qt, H, done, filled)`` of the block iteration after ``blocks`` expansions."""
+    n = W.shape[0]
+    apply_c = shift_invert.ShiftInvertOperator(_factor("cholespy", W, a), a)
     sqrt_a = np.sqrt(a)
     constant = sqrt_a / np.linalg.norm(sqrt_a)
-    Qt, H = np.zeros((6 * block, n)), np.zeros((6 * block, 6 * block))
+    size = (blocks + 2) * block
+    Qt, H = np.zeros((size, n)), np.zeros((size, size))
     start = shift_invert.start_vectors(n, block).T.copy()
     krylov._orthonormal_rows(krylov._deflate(start, constant), out=Qt[:block])
     previous, done, filled = 0, 0, block
-    for _ in range(4):
+    for _ in range(blocks):
         previous, (done, filled, _) = done, krylov._expand(Qt, H, previous, done, filled,
                                                             apply_c, constant)
+    return Qt, H, done, filled
+
+
+def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
+    """The Krylov relation predicts ||W phi - lambda A phi|| of every Ritz pair exactly."""
+    W, a = bumpy_operators
+    Qt, H, done, filled = _krylov_state(W, a, block=6, blocks=4)
     mu, S = sla.eigh(H[:done, :done])
     mu, S = mu[::-1][:10], S[:, ::-1][:, :10]
     coupling = H[done:filled, :done] @ S
     predicted = krylov._predicted_residuals(W, a, Qt[done:filled], coupling, mu, 1.0)
     values = shift_invert.shift(a) + 1.0 / mu
+    sqrt_a = np.sqrt(a)
     phi = (S.T @ Qt[:done]).T / sqrt_a[:, None]
     area = a.sum()
     exact = (np.linalg.norm(W @ phi - (a[:, None] * phi) * values, axis=0) * area
@@ -297,10 +304,34 @@ def test_predicted_residuals_match_the_exact_pencil_residuals(bumpy_operators):
     np.testing.assert_allclose(predicted, exact, rtol=1e-6)
 
 
+@pytest.mark.parametrize("wanted", [8, 15])
+@pytest.mark.parametrize("size", [1, 2, krylov._SENTINEL])
+def test_sentinel_is_the_full_check_of_the_pairs_that_converge_last(bumpy_operators, wanted,
+                                                                    size, monkeypatch):
+    """The sentinel's residual is the largest full-check prediction among the
+    ``_SENTINEL`` wanted Ritz pairs nearest the unwanted ones (the smallest wanted mu)."""
+    monkeypatch.setattr(krylov, "_SENTINEL", size)
+    W, a = bumpy_operators
+    Qt, H, done, filled = _krylov_state(W, a, block=4, blocks=12)
+    typical = 0.7
+    sentinel = krylov._sentinel_residual(W, a, Qt, H, done, filled, wanted, typical)
+    mu, S = sla.eigh(H[:done, :done], driver="evd")
+    mu, S = mu[::-1][:wanted], S[:, ::-1][:, :wanted]
+    full = krylov._predicted_residuals(W, a, Qt[done:filled], H[done:filled, :done] @ S, mu,
+                                       typical)
+    assert full.max() > 1e-8  # unconverged, so the comparison is not between round-offs
+    np.testing.assert_allclose(sentinel, full[-size:].max(), rtol=1e-8)
+
+
 @pytest.mark.parametrize("ratio, skipped", [(0.5, 0), (1e3, 0), (5e3, 1), (1e4, 2),
                                             (1e12, 3), (np.nan, 0)])
 def test_blocks_to_skip(ratio, skipped):
     assert krylov._blocks_to_skip(ratio) == skipped
+
+
+def test_blocks_to_skip_rate_free_cap():
+    assert krylov._blocks_to_skip(1e12, None, 8) == 8
+    assert krylov._blocks_to_skip(1e8, None, 8) == 6  # less than 10x per block: 8 needed
 
 
 @pytest.mark.parametrize("ratio, rate, skipped", [

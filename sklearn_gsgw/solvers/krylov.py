@@ -23,6 +23,18 @@ _STALL_BELOW = 1e-3
 _STALL_CHECKS = 20
 
 
+#: Pairs an intermediate Rayleigh-Ritz check predicts (:func:`_sentinel_residual`): the
+#: wanted pairs nearest the unwanted ones, the last to converge. A full check follows once
+#: they are predicted to have converged, or when the observed rate predicts convergence
+#: (within a factor ``_EXPECTED``) at that check.
+_SENTINEL = 6
+_EXPECTED = 10.0
+
+#: Most blocks the predicted / threshold ratio alone skips after the first check of a
+#: cycle (3 at the first).
+_RATIO_CAP = 8
+
+
 #: Vectors per block. CHOLMOD's simplicial triangular solves sweep the factor once for every
 #: 4 right-hand sides, so a solve of up to 4 vectors costs about one sweep (on bone meshes
 #: of 7k-20k vertices: 1 vector 0.6-1.0 ms, 4 vectors 0.7-1.5 ms, 6 or 8 vectors twice
@@ -51,12 +63,13 @@ def block_krylov_eigenpairs(W, a, k, factor, *, block=None, basis=None, tol=1e-8
     passes of block Gram-Schmidt, then a Cholesky QR), so that
     ``C Q_j = Q_j H_j + P R E^T`` with ``H_j = Q_j^T C Q_j`` read off the
     orthogonalization coefficients; ``C`` is applied to ``block`` vectors at once
-    (one multi-right-hand-side solve). After each block, Rayleigh-Ritz on ``H_j`` gives Ritz pairs
-    ``(mu_i, Q_j s_i)`` whose residuals in ``C`` are ``||R E^T s_i||`` at no
-    cost; once these are small, the original-pencil residuals
-    (:func:`residual_norms`) are computed and the iteration stops when all are
-    ``<= tol``, or when they have stopped following the predicted ones at their
-    rounding floor (:func:`_at_rounding_floor`; still ``<= 1e-6``). A floor above
+    (one multi-right-hand-side solve). After each block, Rayleigh-Ritz on ``H_j`` gives
+    Ritz pairs ``(mu_i, Q_j s_i)`` whose residuals in ``C`` are ``||R E^T s_i||`` at no
+    cost (checked at the blocks :func:`_blocks_to_skip` schedules, first for only the
+    pairs that converge last, :func:`_sentinel_residual`); once these are small, the
+    original-pencil residuals (:func:`residual_norms`) are computed and the iteration
+    stops when all are ``<= tol``, or when they have stopped following the predicted ones
+    at their rounding floor (:func:`_at_rounding_floor`; still ``<= 1e-6``). A floor above
     ``1e-6``, or a predicted residual that has not halved in ``_STALL_CHECKS`` checks
     once below ``_STALL_BELOW``, raises RuntimeError at once: the solves are not
     accurate enough, and no number of restarts helps. When the basis
@@ -135,7 +148,7 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
     typical_norm = np.sqrt(np.sum(a * a) / np.sum(a))  # ||A^{1/2} psi|| of a smooth unit psi
     # on the predicted residuals (within about 1 % of the exact ones); tightened if optimistic
     threshold = 0.9 * tol
-    skip, measure, last_check, first_formed = 0, True, None, None
+    skip, measure, last_check, first_formed, expected = 0, True, None, None, False
     best, checks_since_best = np.inf, 0
     for cycle in range(max_restarts):
         while True:
@@ -147,22 +160,22 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
             if skip > 0 and filled <= basis:
                 skip -= 1
                 continue
+            if not expected and first_formed is None and filled <= basis and _SENTINEL < wanted:
+                predicted = _sentinel_residual(W, a, Qt, H, done, filled, wanted, typical_norm)
+                if predicted > threshold:  # else the full check below
+                    best, checks_since_best, skip, expected, last_check = _schedule(
+                        predicted, best, checks_since_best, threshold, last_check, filled,
+                        block, apply_c.n_solves)
+                    continue
             theta, S = sla.eigh(H[:done, :done], driver="evd")
             theta, S = theta[::-1], S[:, ::-1]
             coupling = H[done:filled, :done] @ S[:, :keep]  # P^T C (Q s_i): Ritz residuals in C
             pair_predicted = _predicted_residuals(W, a, Qt[done:filled], coupling[:, :wanted],
                                                   theta[:wanted], typical_norm)
             predicted = pair_predicted.max()
-            if predicted <= 0.5 * best:
-                best, checks_since_best = predicted, 0
-            else:
-                checks_since_best += 1
-            if best <= _STALL_BELOW and checks_since_best >= _STALL_CHECKS:
-                raise _stalled(f"the predicted residual has not halved in {_STALL_CHECKS} "
-                               f"checks, from {best:.1e}", apply_c.n_solves)
-            skip = _blocks_to_skip(predicted / threshold,
-                                   _rate_per_block(last_check, (filled, predicted), block))
-            last_check = (filled, predicted)
+            best, checks_since_best, skip, expected, last_check = _schedule(
+                predicted, best, checks_since_best, threshold, last_check, filled, block,
+                apply_c.n_solves)
             formed = predicted <= threshold
             if formed:
                 values = np.concatenate([[0.0], sigma + 1.0 / theta[:wanted]])
@@ -197,9 +210,41 @@ def _iterate(W, a, k, factor, block, basis, tol, max_restarts, sqrt_a, constant)
         H[keep:keep + width, :keep] = coupling
         H[:keep, keep:keep + width] = coupling.T
         previous, done, filled = 0, keep, keep + width
-        measure, last_check = True, None
+        measure, last_check, expected = True, None, False
     raise RuntimeError(f"block Krylov did not converge in {max_restarts} restarts "
                        f"({apply_c.n_solves} solves)")
+
+
+def _sentinel_residual(W, a, Qt, H, done, filled, wanted, typical_norm):
+    """Largest predicted residual (:func:`_predicted_residuals`) of the ``_SENTINEL`` wanted
+    Ritz pairs nearest the unwanted ones, which converge last.
+
+    Only those eigenpairs of ``H[:done, :done]`` are computed (``eigh``'s
+    ``subset_by_index``: 40-55 % of the price of all of them by ``evd`` at m = 150-300).
+    """
+    lowest = done - wanted  # ascending order: the smallest wanted mu
+    mu, S = sla.eigh(H[:done, :done], subset_by_index=[lowest, lowest + _SENTINEL - 1])
+    coupling = H[done:filled, :done] @ S
+    return _predicted_residuals(W, a, Qt[done:filled], coupling, mu, typical_norm).max()
+
+
+def _schedule(predicted, best, checks_since_best, threshold, last_check, filled, block,
+              n_solves):
+    """After a check with largest predicted residual ``predicted``: the stall test and the
+    next check, ``(best, checks_since_best, skip, expected, last_check)``; ``expected``:
+    whether the observed rate reaches the threshold at the next check."""
+    if predicted <= 0.5 * best:
+        best, checks_since_best = predicted, 0
+    else:
+        checks_since_best += 1
+    if best <= _STALL_BELOW and checks_since_best >= _STALL_CHECKS:
+        raise _stalled(f"the predicted residual has not halved in {_STALL_CHECKS} "
+                       f"checks, from {best:.1e}", n_solves)
+    ratio = predicted / threshold
+    rate = _rate_per_block(last_check, (filled, predicted), block)
+    skip = _blocks_to_skip(ratio, rate, 3 if last_check is None else _RATIO_CAP)
+    expected = rate is not None and 0.0 < rate < 1.0 and ratio * rate ** (skip + 1) <= _EXPECTED
+    return best, checks_since_best, skip, expected, (filled, predicted)
 
 
 def _predicted_residuals(W, a, pending, coupling, mu, typical_norm):
@@ -286,12 +331,15 @@ def _rate_per_block(previous, current, block):
     return (current[1] / previous[1]) ** (block / (current[0] - previous[0]))
 
 
-def _blocks_to_skip(ratio, rate=None):
+def _blocks_to_skip(ratio, rate=None, most=3):
     """Rayleigh-Ritz checks that cannot succeed, from ``ratio`` = predicted residual / threshold.
 
     The predicted residual falls by less than a factor 10 per block (3-6 on
-    meshes), so with ``ratio >= 10^(s + 2)`` the next ``s`` checks (at most 3)
-    would fail: skipping them changes neither the basis nor the result. With the ``rate``
+    meshes), so with ``ratio >= 10^(s + 2)`` the next ``s`` checks (at most ``most``)
+    would fail: skipping them changes neither the basis nor the result. ``most`` is 3 at
+    the first check of a cycle (a second check soon after measures the rate) and
+    ``_RATIO_CAP`` after it (a sentinel's predicted residual may show no progress in the
+    plateau, so that there is no rate). With the ``rate``
     per block observed between the last two checks, ``b = log(ratio) / log(1 / rate)``
     blocks are still needed, and the next check is the one at which that rate reaches the
     threshold: ``ceil(b) - 1`` (at most 8) are skipped, if that is more. Block Lanczos
@@ -303,7 +351,7 @@ def _blocks_to_skip(ratio, rate=None):
     if not ratio > 1e3:
         skipped = 0
     else:
-        skipped = int(min(3, np.floor(np.log10(ratio)) - 2))
+        skipped = int(min(most, np.floor(np.log10(ratio)) - 2))
     if rate is not None and ratio > 1.0 and 0.0 < rate < 1.0:
         needed = np.log(ratio) / np.log(1.0 / rate)
         skipped = max(skipped, int(min(8, np.ceil(needed) - 1)))
