@@ -75,11 +75,15 @@ class Interval:
 
     def __str__(self) -> str:
         kind = "an int" if self.kind is Integral else "a float"
-        low = "-inf" if self.left is None else f"{self.left:g}"
-        high = "inf" if self.right is None else f"{self.right:g}"
+        low = "-inf" if self.left is None else _number(self.left)
+        high = "inf" if self.right is None else _number(self.right)
         opening = "[" if self.closed in ("left", "both") and self.left is not None else "("
         closing = "]" if self.closed in ("right", "both") and self.right is not None else ")"
         return f"{kind} in the range {opening}{low}, {high}{closing}"
+
+
+def _number(bound) -> str:
+    return str(bound) if isinstance(bound, Integral) else f"{bound:g}"
 
 
 class Options:

@@ -92,6 +92,8 @@ def test_interval_describes_itself_as_in_a_message():
     assert str(Interval(Integral, 1, None, closed="left")) == "an int in the range [1, inf)"
     assert str(Interval(Real, 0, 1, closed="neither")) == "a float in the range (0, 1)"
     assert str(Interval(Real, None, 2, closed="both")) == "a float in the range (-inf, 2]"
+    assert str(Interval(Real, 0.5, 2**32, closed="both")) == (
+        "a float in the range [0.5, 4294967296]")
     with pytest.raises(ValueError, match="closed"):
         Interval(Real, 0, 1, closed="open")
     with pytest.raises(ValueError, match="kind"):
