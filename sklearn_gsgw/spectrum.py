@@ -12,7 +12,6 @@ Neumann problem.
 from __future__ import annotations
 
 import os
-import warnings
 from dataclasses import dataclass, field, replace
 from functools import partial
 from numbers import Integral
@@ -25,6 +24,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_cache
 from ._parallel import parallel_map
 from ._params import HasMethods, Interval, Options, check_params
+from ._warnings import warn
 from .mesh import TriMesh, enclosed_volume
 from .solvers import SOLVERS, solve_eigenpairs
 from .solvers.backends import backend_order
@@ -526,7 +526,7 @@ def _check_components(eigenvalues, area, name, on_invalid):
                f"{n_zero} connected components")
     if on_invalid == "raise":
         raise ValueError(message + "; pass on_invalid='repair' to keep the largest one")
-    warnings.warn(message + "; their spectra are interleaved", RuntimeWarning, stacklevel=3)
+    warn(message + "; their spectra are interleaved", RuntimeWarning)
 
 
 def shape_name(shape, position: int) -> str:
@@ -828,7 +828,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         return self._map_spectra(X, func)
 
     def _map_spectra(self, X, func):
-        """:meth:`map_spectra`, called by the public methods (warnings point at their caller)."""
+        """:meth:`map_spectra`, called by the public methods."""
         check_params(self)
         items = self._meshes(X)
         params = self._spectrum_params()
@@ -870,7 +870,7 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         for index in sorted(repairs):
             name, report = repairs[index]
             if report is not None:
-                warnings.warn(_repair_message(name, report), MeshRepairWarning, stacklevel=3)
+                warn(_repair_message(name, report), MeshRepairWarning)
         return results
 
     def _resolve_backend(self) -> None:

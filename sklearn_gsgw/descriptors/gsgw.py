@@ -16,12 +16,12 @@ computed without the ``p x m`` matrix ``S`` as ``g = K^T c`` with
 
 from __future__ import annotations
 
-import warnings
 from numbers import Integral, Real
 
 import numpy as np
 
 from .._params import Interval, Options, check_params
+from .._warnings import warn
 from ..spectrum import Spectrum
 from ._base import SpectralDescriptor, shape_name
 from .kernels import KERNELS, Kernel, gsgw_feature_names, gsgw_kernel_matrix
@@ -190,13 +190,12 @@ class GSGWTransformer(SpectralDescriptor):
         low = min(min(means), self.mean_vertex_area_range_[0])
         high = max(max(means), self.mean_vertex_area_range_[1])
         if high > RESOLUTION_WARNING_FACTOR * low:
-            warnings.warn(
+            warn(
                 f"weighting='seed' on shapes whose mean vertex areas differ {high / low:.2f}x "
                 f"(more than {RESOLUTION_WARNING_FACTOR}x): the seed GSGW scales as "
                 "(mean vertex area)**2, so mesh resolution leaks into the descriptor; "
                 "use weighting='normalized' or remesh to comparable resolutions",
                 MixedResolutionWarning,
-                stacklevel=4,
             )
 
 
