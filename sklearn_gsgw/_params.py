@@ -115,16 +115,17 @@ class HasMethods:
         return "an object with the methods " + " and ".join(repr(m) for m in self.methods)
 
 
+_COUNT = Interval(Integral, 0, None, closed="left")
+_SEED = Interval(Integral, 0, 2**32 - 1, closed="both")
+
 _NAMED = {
     "boolean": (lambda v: isinstance(v, (bool, np.bool_)), "a bool"),
-    "verbose": (lambda v: isinstance(v, (bool, np.bool_))
-                or Interval(Integral, 0, None, closed="left").is_satisfied_by(v),
-                "an int >= 0 or a bool"),
+    "verbose": (lambda v: isinstance(v, (bool, np.bool_)) or _COUNT.is_satisfied_by(v),
+                f"{_COUNT} or a bool"),
     "array-like": (lambda v: any(hasattr(v, a) for a in ("__len__", "shape", "__array__"))
                    and not np.isscalar(v), "an array-like"),
     "random_state": (lambda v: v is None or isinstance(v, np.random.RandomState)
-                     or Interval(Integral, 0, 2**32 - 1, closed="both").is_satisfied_by(v),
-                     "None, an int in the range [0, 4294967295] or a numpy RandomState"),
+                     or _SEED.is_satisfied_by(v), f"None, {_SEED} or a numpy RandomState"),
 }
 
 

@@ -717,10 +717,10 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
 
     _constraints: dict = {
         "n_eigs": [Interval(Integral, 1, None, closed="left")],
-        "mass": [Options(set(MASS_TYPES))],
-        "laplacian": [Options(set(LAPLACIANS))],
+        "mass": [Options(MASS_TYPES)],
+        "laplacian": [Options(LAPLACIANS)],
         "normalize_area": ["boolean"],
-        "solver": [Options(set(SOLVERS))],
+        "solver": [Options(SOLVERS)],
         "on_invalid": [Options({"raise", "repair"})],
         "n_jobs": [Integral, None],
         "verbose": ["verbose"],

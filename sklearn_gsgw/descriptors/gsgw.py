@@ -108,7 +108,7 @@ class GSGWTransformer(SpectralDescriptor):
         **SpectralDescriptor._constraints,
         "resolution": [Interval(Integral, 1, None, closed="left")],
         "weighting": [Options({"seed", "normalized"})],
-        "kernel": [Options(set(KERNELS)), Kernel],
+        "kernel": [Options(KERNELS), Kernel],
         "lpfactor": [Interval(Real, 1, None, closed="neither")],
     }
     _min_eigs = 2

@@ -244,7 +244,7 @@ class GroupShapeTest(BaseEstimator):
 
     _constraints = {
         "test": [Options({"manova", "permanova"})],
-        "statistic": [Options(set(STATISTICS))],
+        "statistic": [Options(STATISTICS)],
         "metric": [str, callable],
         "n_permutations": [Interval(Integral, 1, None, closed="left")],
         "score_pvalue": [Options({"manova", "permutation"})],
