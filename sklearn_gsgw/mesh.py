@@ -727,8 +727,8 @@ def repair_mesh(mesh: TriMesh) -> tuple[TriMesh, MeshReport]:
         ``mesh`` itself when nothing needed repair.
     report : MeshReport
         The problems found in ``mesh``, the changes (``repairs``), the old->new
-        ``vertex_map`` and the facts of the repaired mesh. It is also logged
-        (WARNING when something changed, INFO otherwise).
+        ``vertex_map`` and the facts of the repaired mesh. It is also logged at INFO
+        level (the estimators warn with a ``MeshRepairWarning`` instead).
 
     Raises
     ------
@@ -799,7 +799,7 @@ def _repair(mesh: TriMesh, found: MeshReport) -> tuple[TriMesh, MeshReport, Mesh
         n_components=after.n_components, n_boundary_edges=after.n_boundary_edges,
         min_angle=after.min_angle, surface_area=after.surface_area,
     )
-    logger.warning(
+    logger.info(
         "%s: repaired (%s): %s; now %d vertices, %d triangles",
         mesh.name, found.problem_summary(), report.repair_summary(),
         repaired.n_vertices, repaired.n_faces,

@@ -263,7 +263,7 @@ def test_unknown_policy():
 @pytest.mark.parametrize("case", REPAIRABLE)
 def test_repair_fixes_repairable_problems(case, caplog):
     mesh = BAD_MESHES[case][0]()
-    with caplog.at_level(logging.WARNING, logger="sklearn_gsgw.mesh"):
+    with caplog.at_level(logging.INFO, logger="sklearn_gsgw.mesh"):
         repaired, report = check_mesh(mesh, on_invalid="repair")
     assert validate_mesh(repaired).is_valid
     assert report.changed and not report.is_valid  # problems found, then repaired
