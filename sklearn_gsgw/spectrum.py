@@ -549,10 +549,16 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
     from .mesh import check_mesh
 
     index, item = indexed_item
-    name, size = f"X[{index}]", ""
+    name = label = f"X[{index}]"
+    size = ""
     try:
         mesh = as_mesh(item, name=name)
-        name = shape_name(mesh, index)
+        name = label = shape_name(mesh, index)
+        if isinstance(item, (str, os.PathLike)):
+            # checked and solved under the path as given, so that the messages tell
+            # subjA/capitate.vtk from subjB/capitate.vtk; the spectrum keeps the file's name
+            label = os.fspath(item)
+            mesh = replace(mesh, name=label)
         size = f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
         mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
         report = report if report.changed else None
@@ -560,7 +566,7 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
         result = spectrum if func is None else func(spectrum)
     except MemoryError:
         raise ValueError(
-            f"{name}: out of memory computing {params['n_eigs']} eigenpairs of the mesh{size}; "
+            f"{label}: out of memory computing {params['n_eigs']} eigenpairs of the mesh{size}; "
             "decimate the mesh, lower n_eigs or use fewer parallel jobs (n_jobs)"
         ) from None
     keep = spectrum if 0 < spectrum.nbytes <= keep_bytes else None
@@ -594,7 +600,7 @@ def _cache_key(item, index: int, params: dict):
     if isinstance(item, (str, os.PathLike)):
         try:
             return item, ("file", os.path.realpath(item), file_digest(item), settings), None
-        except OSError:  # let the loader report it, with its own message
+        except (OSError, ValueError):  # let the loader report it (a NUL byte is a ValueError)
             return item, None, None
     mesh = as_mesh(item, name=f"X[{index}]")
     key = ("mesh", mesh_digest(mesh.vertices, mesh.faces), settings)
@@ -604,8 +610,10 @@ def _cache_key(item, index: int, params: dict):
 def check_shape_list(X, *, who: str, what: str) -> list:
     """``X`` as a non-empty list of items, or a ValueError that says what is wrong.
 
-    Refused: a table (its iteration gives column names), a single mesh, spectrum,
-    string, bytes or dict, a numeric array, a non-iterable, an empty list.
+    Accepted: any iterable of items (a list, a tuple, a generator, a 1-D array of
+    objects or of path strings). Refused: a table (its iteration gives column names), a
+    single mesh (including a bare ``(vertices, faces)`` pair), spectrum, string, bytes
+    or dict, a numeric array, a non-iterable, an empty list.
 
     Parameters
     ----------
@@ -631,16 +639,35 @@ def check_shape_list(X, *, who: str, what: str) -> list:
             "wrap it in a list"
         )
     if isinstance(X, np.ndarray) and X.dtype != object:
-        raise ValueError(
-            f"{who} expects a list of {what}, got a numeric array of shape {X.shape}"
-        )
+        if X.dtype.kind == "U" and X.ndim == 1:  # e.g. np.array(glob(...)): paths
+            X = X.tolist()
+        else:
+            kind = "a numeric array" if X.dtype.kind in "biufc" else f"an array of {X.dtype}"
+            raise ValueError(f"{who} expects a list of {what}, got {kind} of shape {X.shape}")
     try:
         items = list(X)
     except TypeError:
         raise ValueError(f"{who} expects a list of {what}, got {type(X).__name__}") from None
     if not items:
         raise ValueError(f"{who} expects a non-empty list of {what}, got an empty one")
+    if len(items) == 2 and _is_vertex_array(items[0]):
+        raise ValueError(
+            f"{who} expects a list of {what}, got a single mesh as (vertices, faces); "
+            "wrap it in a list: [(vertices, faces)]"
+        )
     return items
+
+
+def _is_vertex_array(item) -> bool:
+    """Whether ``item`` reads as an (m, 3) numeric array: the vertices of a bare
+    ``(vertices, faces)`` pair, which no mesh, path or spectrum does."""
+    if isinstance(item, (str, bytes, dict, os.PathLike)) or hasattr(item, "vertices"):
+        return False
+    try:
+        array = np.asarray(item)
+    except (ValueError, TypeError):  # ragged: e.g. a (vertices, faces) pair itself
+        return False
+    return array.ndim == 2 and array.shape[1] == 3 and array.dtype.kind in "biuf"
 
 
 class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
@@ -795,6 +822,25 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         descriptor), :meth:`map_spectra` keeps just the reductions.
         """
         return self._map_spectra(X, None)
+
+    def fit_transform(self, X, y=None):
+        """:meth:`fit`, then :meth:`transform`, on the same meshes.
+
+        ``X`` is read once, so a generator or an iterator works as a list does
+        (scikit-learn's default would exhaust it in :meth:`fit`).
+
+        Parameters
+        ----------
+        X : iterable of meshes
+            As in :meth:`transform`.
+        y : ignored
+
+        Returns
+        -------
+        spectra : list of Spectrum, length len(X)
+        """
+        items = self._meshes(X)
+        return self.fit(items).transform(items)
 
     def map_spectra(self, X, func=None):
         """Compute the spectrum of each mesh and hand it to ``func`` in the worker.

@@ -103,7 +103,7 @@ def _load_is_clean_or_named(path, data):
     try:
         mesh = load_mesh(path)
     except (ValueError, OSError) as exc:
-        assert str(exc).startswith(f"{path.name}: "), repr(exc)
+        assert str(exc).startswith(f"{path}: "), repr(exc)
         return
     assert isinstance(mesh, TriMesh) and mesh.name == path.name
     assert mesh.vertices.shape[1] == 3 and mesh.faces.shape[1] == 3

@@ -434,7 +434,8 @@ def test_truncated_files_raise(tmp_path, fmt):
         with pytest.raises(ValueError, match="cut.obj: .*(no faces|unreferenced)"):
             check_mesh(load_mesh(path))
         path.write_bytes(data[: len(data) // 2 + 3])
-    with pytest.raises(ValueError, match=r"^cut\.\w+: .*(truncated|expected|no |not a|invalid)"):
+    with pytest.raises(ValueError, match=r"^(.*/)?"
+                                         r"cut\.\w+: .*(truncated|expected|no |not a|invalid)"):
         load_mesh(path)
 
 
@@ -443,11 +444,11 @@ def test_garbage_and_empty_files_raise(tmp_path, suffix):
     rng = np.random.default_rng(0)
     garbage = tmp_path / f"garbage{suffix}"
     garbage.write_bytes(rng.integers(0, 256, 4000, dtype=np.uint8).tobytes())
-    with pytest.raises(ValueError, match=rf"^garbage\{suffix}: "):
+    with pytest.raises(ValueError, match=rf"^(.*/)?garbage\{suffix}: "):
         load_mesh(garbage)
     empty = tmp_path / f"empty{suffix}"
     empty.write_bytes(b"")
-    with pytest.raises(ValueError, match=rf"^empty\{suffix}: the file is empty"):
+    with pytest.raises(ValueError, match=rf"^(.*/)?empty\{suffix}: the file is empty"):
         load_mesh(empty)
 
 
@@ -474,7 +475,8 @@ def test_unreadable_file(tmp_path, monkeypatch):
         raise PermissionError(13, "Permission denied")
 
     monkeypatch.setattr(Path, "read_bytes", denied)  # chmod does not stop root, who runs CI
-    with pytest.raises(ValueError, match="^locked.ply: cannot read the file \\(Permission denied"):
+    with pytest.raises(ValueError, match="^(.*/)?"
+                                         "locked.ply: cannot read the file \\(Permission denied"):
         load_mesh(path)
 
 
@@ -496,7 +498,7 @@ def test_unreadable_file(tmp_path, monkeypatch):
 def test_malformed_vtk_legacy(tmp_path, text, problem):
     path = tmp_path / "bad.vtk"
     path.write_text("# vtk DataFile Version 4.2\ntitle\nASCII\n" + text)
-    with pytest.raises(ValueError, match=f"^bad.vtk: .*{problem}"):
+    with pytest.raises(ValueError, match=f"^(.*/)?bad.vtk: .*{problem}"):
         load_mesh(path)
 
 
@@ -520,7 +522,7 @@ def test_malformed_vtp_and_iv(tmp_path):
 def test_out_of_range_indices_in_a_file_reach_validation(tmp_path):
     write_iv(tmp_path / "oor.iv", np.eye(3), [[0, 1, 7]])
     mesh = load_mesh(tmp_path / "oor.iv")
-    with pytest.raises(ValueError, match="^oor.iv: 1 triangle with negative or out-of-range"):
+    with pytest.raises(ValueError, match="^(.*/)?oor.iv: 1 triangle with negative or out-of-range"):
         check_mesh(mesh)
 
 
@@ -548,7 +550,8 @@ def test_index_past_its_own_piece_does_not_reach_into_the_next(tmp_path):
         mesh = load_mesh(tmp_path / name)
         assert mesh.n_vertices == 6
         np.testing.assert_array_equal(mesh.faces[1], [3, 4, 5])
-        with pytest.raises(ValueError, match=f"^{name}: 1 triangle with negative or out-of-range"):
+        with pytest.raises(ValueError, match=f"^(.*/)?"
+                                             f"{name}: 1 triangle with negative or out-of-range"):
             check_mesh(mesh)
 
 
@@ -565,7 +568,7 @@ def test_index_past_its_own_piece_does_not_reach_into_the_next(tmp_path):
 )
 def test_declared_counts_the_file_cannot_hold_raise(tmp_path, file_name, content, problem):
     (tmp_path / file_name).write_text(content)
-    with pytest.raises(ValueError, match=f"^{file_name}: .*{problem}"):
+    with pytest.raises(ValueError, match=f"^(.*/)?{file_name}: .*{problem}"):
         load_mesh(tmp_path / file_name)
 
 

@@ -76,7 +76,7 @@ def test_faces_with_fewer_than_3_corners_name_the_file_and_line(tmp_path, file_n
                                                                line, corners):
     """libigl dropped two-corner faces silently; now they are an error."""
     (tmp_path / file_name).write_text(text)
-    with pytest.raises(ValueError, match=rf"^{file_name}: line {line}: a face needs at least "
+    with pytest.raises(ValueError, match=rf"^(.*/)?{file_name}: line {line}: a face needs at least "
                                          rf"3 corners, got {corners}"):
         load_mesh(tmp_path / file_name)
 
@@ -95,11 +95,12 @@ def test_polygons_and_obj_corner_forms_keep_their_behaviour(tmp_path):
 def test_off_face_count_is_compared_with_its_header(tmp_path):
     faces = "3 0 1 2\n3 0 2 1\n"
     (tmp_path / "low.off").write_text(TRIANGLE_OFF.format(n=1) + faces)
-    with pytest.raises(ValueError, match=r"^low.off: .*declares 3 vertices and 1 faces, but 1 "
+    with pytest.raises(ValueError, match=r"^(.*/)?"
+                                         r"low.off: .*declares 3 vertices and 1 faces, but 1 "
                                          r"more data lines follow, from line 7"):
         load_mesh(tmp_path / "low.off")
     (tmp_path / "high.off").write_text(TRIANGLE_OFF.format(n=3) + faces)
-    with pytest.raises(ValueError, match=r"^high.off: .*declares 3 vertices and 3 faces, but "
+    with pytest.raises(ValueError, match=r"^(.*/)?high.off: .*declares 3 vertices and 3 faces, but "
                                          r"the file has only 5 data lines \(truncated"):
         load_mesh(tmp_path / "high.off")
 
@@ -119,7 +120,7 @@ def test_off_face_count_is_compared_with_its_header(tmp_path):
 def test_no_reader_prints_on_stdout(tmp_path, capfd, file_name, content):
     """libigl printed its parse errors on stdout (at the C level, past sys.stdout)."""
     (tmp_path / file_name).write_bytes(content)
-    with pytest.raises(ValueError, match=rf"^{file_name}: "):
+    with pytest.raises(ValueError, match=rf"^(.*/)?{file_name}: "):
         load_mesh(tmp_path / file_name)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
@@ -160,12 +161,12 @@ def test_binary_stl_must_have_exactly_84_plus_50n_bytes(tmp_path):
     assert load_mesh(tmp_path / "ok.stl").n_faces == 80
     # a count lower than the data loaded the first 79 triangles as an open mesh before
     (tmp_path / "low.stl").write_bytes(_binary_stl(corners, 79))
-    with pytest.raises(ValueError, match=r"^low.stl: .*declares 79 triangles \(4034 bytes\) "
+    with pytest.raises(ValueError, match=r"^(.*/)?low.stl: .*declares 79 triangles \(4034 bytes\) "
                                          r"but the file has 4084 bytes \(trailing data, or a "
                                          r"count lower than the data\)"):
         load_mesh(tmp_path / "low.stl")
     (tmp_path / "high.stl").write_bytes(_binary_stl(corners, 81))
-    with pytest.raises(ValueError, match=r"^high.stl: .*declares 81 triangles .*truncated"):
+    with pytest.raises(ValueError, match=r"^(.*/)?high.stl: .*declares 81 triangles .*truncated"):
         load_mesh(tmp_path / "high.stl")
     # a binary file whose header starts with "solid" is still binary when its size fits
     (tmp_path / "solid.stl").write_bytes(b"solid" + _binary_stl(corners, 80)[5:])
@@ -193,11 +194,12 @@ def test_ply_count_lower_than_the_data_is_refused(tmp_path, fmt):
     assert load_mesh(tmp_path / "ok.ply").n_faces == 80
     (tmp_path / "low.ply").write_bytes(_ply(fmt, 79))
     unit = "values" if fmt == "ascii" else "bytes"
-    with pytest.raises(ValueError, match=rf"^low.ply: (4|13) {unit} of data follow the "
+    with pytest.raises(ValueError, match=rf"^(.*/)?low.ply: (4|13) {unit} of data follow the "
                                          r"declared elements \(42 vertex, 79 face\)"):
         load_mesh(tmp_path / "low.ply")
     (tmp_path / "huge.ply").write_bytes(_ply(fmt, 10**12))
-    with pytest.raises(ValueError, match=r"^huge.ply: PLY data is truncated in element 'face'"):
+    with pytest.raises(ValueError, match=r"^(.*/)?"
+                                         r"huge.ply: PLY data is truncated in element 'face'"):
         load_mesh(tmp_path / "huge.ply")
 
 
@@ -211,7 +213,7 @@ def test_ascii_file_cut_inside_its_last_number_is_refused(tmp_path, fmt):
         data = data[:data.index(b"\nPOINT_DATA")]
     suffix = FORMATS[fmt][0]
     (tmp_path / f"cut{suffix}").write_bytes(data[:-1])
-    with pytest.raises(ValueError, match=rf"^cut\{suffix}: the file ends inside a number on "
+    with pytest.raises(ValueError, match=rf"^(.*/)?cut\{suffix}: the file ends inside a number on "
                                          r"line \d+ \(truncated file\?\)"):
         load_mesh(tmp_path / f"cut{suffix}")
     (tmp_path / f"whole{suffix}").write_bytes(data + b"\n")
@@ -222,7 +224,7 @@ def test_ascii_stl_cut_anywhere_is_refused(tmp_path):
     data = _sphere_file(tmp_path, "stl_ascii_trimesh").read_bytes()
     for cut in (len(data) // 3, len(data) - 40, len(data) - 12):
         (tmp_path / "cut.stl").write_bytes(data[:cut])
-        with pytest.raises(ValueError, match=r"^cut.stl: ascii STL does not end with"):
+        with pytest.raises(ValueError, match=r"^(.*/)?cut.stl: ascii STL does not end with"):
             load_mesh(tmp_path / "cut.stl")
 
 
@@ -270,7 +272,8 @@ def test_zlib_vtp_is_never_inflated_past_its_declared_size(tmp_path):
     _zlib_vtp(tmp_path / "bomb.vtp", 3, triangle + bytes(64 << 20), declared=72)
     tracemalloc.start()
     try:
-        with pytest.raises(ValueError, match=r"^bomb.vtp: Points: a compressed block inflates "
+        with pytest.raises(ValueError, match=r"^(.*/)?"
+                                             r"bomb.vtp: Points: a compressed block inflates "
                                              r"past its declared 72 bytes"):
             load_mesh(tmp_path / "bomb.vtp")
         peak = tracemalloc.get_traced_memory()[1]
@@ -283,12 +286,12 @@ def test_vtp_sizes_must_agree_before_anything_is_inflated(tmp_path):
     triangle = np.eye(3).astype("<f8").tobytes()
     # a block header that disagrees with NumberOfPoints
     _zlib_vtp(tmp_path / "header.vtp", 4, triangle)
-    with pytest.raises(ValueError, match=r"^header.vtp: Points: the compressed block header "
+    with pytest.raises(ValueError, match=r"^(.*/)?header.vtp: Points: the compressed block header "
                                          r"declares 72 bytes, but the piece's counts need 96"):
         load_mesh(tmp_path / "header.vtp")
     # NumberOfPoints and the header both claim 10^9 points from 60 bytes of zlib
     _zlib_vtp(tmp_path / "claim.vtp", 10**9, triangle, declared=24 * 10**9)
-    with pytest.raises(ValueError, match=r"^claim.vtp: Points: \d+ compressed bytes cannot "
+    with pytest.raises(ValueError, match=r"^(.*/)?claim.vtp: Points: \d+ compressed bytes cannot "
                                          r"hold the declared 24000000000 bytes"):
         load_mesh(tmp_path / "claim.vtp")
 
@@ -302,7 +305,7 @@ def test_vtp_count_attribute_that_is_not_a_count_names_the_file(tmp_path, attrib
     text = (tmp_path / "good.vtp").read_text()
     old = f'{attribute}="{42 if attribute == "NumberOfPoints" else 80}"'
     (tmp_path / "bad.vtp").write_text(text.replace(old, f'{attribute}="{value}"'))
-    with pytest.raises(ValueError, match=rf"^bad.vtp: {attribute}='{value}' is not a "
+    with pytest.raises(ValueError, match=rf"^(.*/)?bad.vtp: {attribute}='{value}' is not a "
                                          r"non-negative integer"):
         load_mesh(tmp_path / "bad.vtp")
 
@@ -312,7 +315,7 @@ def test_vtp_entity_declarations_are_refused(tmp_path):
         '<?xml version="1.0"?><!DOCTYPE v [<!ENTITY a "aaaaaaaaaa">'
         '<!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]><VTKFile type="PolyData">&b;</VTKFile>'
     )
-    with pytest.raises(ValueError, match="^laughs.vtp: the XML declares entities"):
+    with pytest.raises(ValueError, match="^(.*/)?laughs.vtp: the XML declares entities"):
         load_mesh(tmp_path / "laughs.vtp")
 
 
@@ -325,7 +328,7 @@ def test_memory_and_overflow_errors_become_value_errors_naming_the_file(tmp_path
         def exhausted(data, name, error=error):
             raise error("cannot allocate")
         monkeypatch.setitem(gsgw_io._READERS, ".vtk", exhausted)
-        with pytest.raises(ValueError, match=rf"^big.vtk: reading the file \({size} bytes\) "
+        with pytest.raises(ValueError, match=rf"^(.*/)?big.vtk: reading the file \({size} bytes\) "
                                              rf"needs more memory .*\({error.__name__}\)"):
             load_mesh(tmp_path / "big.vtk")
 
@@ -337,7 +340,8 @@ def test_vtk_legacy_cell_count_the_file_cannot_hold_allocates_nothing(tmp_path):
         "0 0 0 1 0 0 0 1 0\nPOLYGONS 30000000000 40000000000\n3 0 1 2\n")
     tracemalloc.start()
     try:
-        with pytest.raises(ValueError, match=r"^big.vtk: POLYGONS: expected 40000000000 values"):
+        with pytest.raises(ValueError, match=r"^(.*/)?"
+                                             r"big.vtk: POLYGONS: expected 40000000000 values"):
             load_mesh(tmp_path / "big.vtk")
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -349,12 +353,12 @@ def test_symlink_loop_and_broken_link_are_reported_as_such(tmp_path):
     """A loop was reported as "no such file" before."""
     os.symlink(tmp_path / "b.vtk", tmp_path / "a.vtk")
     os.symlink(tmp_path / "a.vtk", tmp_path / "b.vtk")
-    with pytest.raises(ValueError, match=r"^a.vtk: symbolic link loop") as info:
+    with pytest.raises(ValueError, match=r"^(.*/)?a.vtk: symbolic link loop") as info:
         load_mesh(tmp_path / "a.vtk")
     assert not isinstance(info.value, FileNotFoundError)
     os.symlink(tmp_path / "missing.vtk", tmp_path / "broken.vtk")
-    with pytest.raises(MeshFileNotFoundError, match=r"^broken.vtk: broken symbolic link: .* -> "
-                                                    r".*missing.vtk does not exist"):
+    with pytest.raises(MeshFileNotFoundError, match=r"^(.*/)?broken.vtk: broken symbolic link to "
+                                                    r".*missing.vtk, which does not exist"):
         load_mesh(tmp_path / "broken.vtk")
     sphere = make_icosphere(1)
     write_vtk_legacy(tmp_path / "real.vtk", sphere.vertices, sphere.faces)
@@ -381,7 +385,7 @@ def test_every_declared_count_lower_than_the_data_is_refused(tmp_path, fmt):
         low = str(int(match[1]) - 1).encode()
         (tmp_path / f"low{FORMATS[fmt][0]}").write_bytes(
             data[:match.start(1)] + low + data[match.end(1):])
-        with pytest.raises(ValueError, match=rf"^low\{FORMATS[fmt][0]}: "):
+        with pytest.raises(ValueError, match=rf"^(.*/)?low\{FORMATS[fmt][0]}: "):
             load_mesh(tmp_path / f"low{FORMATS[fmt][0]}")
         lowered += 1
     assert lowered == 2
@@ -398,7 +402,8 @@ def test_ply_list_length_that_is_not_a_count_names_the_file(tmp_path, length):
     convert float NaN to integer", without the file."""
     (tmp_path / "bad.ply").write_text(_PLY_HEADER.format(fmt="ascii", count="uchar")
                                       + f"0 0 0\n1 0 0\n0 1 0\n{length} 0 1 2\n")
-    with pytest.raises(ValueError, match=r"^bad.ply: PLY list length .* is not a non-negative "
+    with pytest.raises(ValueError, match=r"^(.*/)?"
+                                         r"bad.ply: PLY list length .* is not a non-negative "
                                          r"integer"):
         load_mesh(tmp_path / "bad.ply")
 
@@ -408,7 +413,7 @@ def test_binary_ply_negative_list_length_is_refused(tmp_path):
     header = _PLY_HEADER.format(fmt="binary_little_endian", count="char").encode()
     body = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4").tobytes()
     (tmp_path / "neg.ply").write_bytes(header + body + struct.pack("<b3i", -1, 0, 1, 2))
-    with pytest.raises(ValueError, match=r"^neg.ply: PLY list length -1 is not"):
+    with pytest.raises(ValueError, match=r"^(.*/)?neg.ply: PLY list length -1 is not"):
         load_mesh(tmp_path / "neg.ply")
 
 
@@ -418,13 +423,15 @@ def test_ply_properties_of_the_wrong_kind_name_the_file(tmp_path):
     scalar = _PLY_HEADER.format(fmt="ascii", count="uchar").replace(
         "property list uchar int vertex_indices", "property int vertex_indices")
     (tmp_path / "scalar.ply").write_text(scalar + "0 0 0\n1 0 0\n0 1 0\n0\n")
-    with pytest.raises(ValueError, match=r"^scalar.ply: PLY face element has no vertex_indices "
+    with pytest.raises(ValueError, match=r"^(.*/)?"
+                                         r"scalar.ply: PLY face element has no vertex_indices "
                                          r"list"):
         load_mesh(tmp_path / "scalar.ply")
     listed = _PLY_HEADER.format(fmt="ascii", count="uchar").replace(
         "property float x", "property list uchar float x")
     (tmp_path / "listed.ply").write_text(listed + "1 0 0 0\n2 1 0 0 0\n1 0 1 0\n3 0 1 2\n")
-    with pytest.raises(ValueError, match=r"^listed.ply: PLY vertex coordinates x are declared "
+    with pytest.raises(ValueError, match=r"^(.*/)?"
+                                         r"listed.ply: PLY vertex coordinates x are declared "
                                          r"as lists"):
         load_mesh(tmp_path / "listed.ply")
 
@@ -449,7 +456,7 @@ def test_huge_declared_counts_are_refused_without_allocating_them(tmp_path, fmt,
             data[:match.start(1)] + str(big).encode() + data[match.end(1):])
         tracemalloc.start()
         try:
-            with pytest.raises(ValueError, match=rf"^big\{suffix}: "):
+            with pytest.raises(ValueError, match=rf"^(.*/)?big\{suffix}: "):
                 load_mesh(tmp_path / f"big{suffix}")
             peak = tracemalloc.get_traced_memory()[1]
         finally:
@@ -463,5 +470,5 @@ def test_huge_declared_counts_are_refused_without_allocating_them(tmp_path, fmt,
 def test_binary_stl_huge_count_is_refused(tmp_path, big):
     data = _sphere_file(tmp_path, "stl_binary_trimesh").read_bytes()
     (tmp_path / "big.stl").write_bytes(data[:80] + struct.pack("<I", big) + data[84:])
-    with pytest.raises(ValueError, match=rf"^big.stl: .*declares {big} triangles"):
+    with pytest.raises(ValueError, match=rf"^(.*/)?big.stl: .*declares {big} triangles"):
         load_mesh(tmp_path / "big.stl")

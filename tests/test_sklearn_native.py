@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import inspect
 import pickle
+import re
 import warnings
 
 import numpy as np
@@ -348,6 +349,85 @@ def test_lbo_spectrum_checks_its_input_like_the_descriptors(estimator, bad, mess
     fitted = clone(estimator).fit([make_icosphere(1)])
     with pytest.raises(ValueError, match=message):
         fitted.transform(bad)
+
+
+@pytest.mark.parametrize("estimator", [LBOSpectrum(n_eigs=4),
+                                       GSGWTransformer(resolution=3,
+                                                       spectrum=LBOSpectrum(n_eigs=4))],
+                         ids=["LBOSpectrum", "GSGWTransformer"])
+def test_a_bare_vertices_faces_pair_is_refused_as_a_single_mesh(estimator):
+    sphere = make_icosphere(1)
+    pairs = [(sphere.vertices, sphere.faces), [sphere.vertices.tolist(), sphere.faces.tolist()],
+             (sphere.vertices.astype(np.float32), sphere.faces.astype(np.int32))]
+    for bad in pairs:
+        with pytest.raises(ValueError, match=r"got a single mesh as \(vertices, faces\); "
+                                             r"wrap it in a list: \[\(vertices, faces\)\]"):
+            clone(estimator).fit_transform(bad)
+    # two meshes given as pairs, even of equal sizes (a tetrahedron: 4 vertices, 4 faces)
+    tetra = (np.eye(4, 3), np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+    for good in ([(sphere.vertices, sphere.faces)] * 2, [tetra, tetra]):
+        assert len(clone(estimator).fit_transform(good)) == 2
+
+
+@pytest.mark.parametrize("make_iterable", [lambda items: (m for m in items), iter,
+                                           lambda items: map(lambda m: m, items)],
+                         ids=["generator", "iterator", "map"])
+def test_lbo_spectrum_fit_transform_reads_a_generator_once(make_iterable):
+    sphere = make_icosphere(2)
+    bumpy = sphere.with_vertices(sphere.vertices * (1.0 + 0.1 * sphere.vertices[:, :1] ** 2))
+    meshes = [sphere, bumpy]
+    expected = LBOSpectrum(n_eigs=4).fit_transform(meshes)
+    spectra = LBOSpectrum(n_eigs=4).fit_transform(make_iterable(meshes))
+    assert len(spectra) == 2
+    for got, want in zip(spectra, expected, strict=True):
+        np.testing.assert_array_equal(got.eigenvalues, want.eigenvalues)
+    pipeline = make_pipeline(LBOSpectrum(n_eigs=4), GSGWTransformer(resolution=3))
+    X = pipeline.fit_transform(make_iterable(meshes))
+    np.testing.assert_array_equal(X, GSGWTransformer(resolution=3).fit_transform(expected))
+
+
+def test_an_array_of_path_strings_is_a_list_of_paths(tmp_path):
+    sphere = make_icosphere(1)
+    paths = [tmp_path / "a.off", tmp_path / "b.off"]
+    for path in paths:
+        _write_off(path, sphere.vertices, sphere.faces)
+    as_strings = np.array([str(p) for p in paths])  # dtype '<U...', as np.array(glob(...)) gives
+    for estimator in (LBOSpectrum(n_eigs=4), GSGWTransformer(resolution=3)):
+        got = clone(estimator).fit_transform(as_strings)
+        want = clone(estimator).fit_transform([str(p) for p in paths])
+        if isinstance(estimator, LBOSpectrum):
+            assert [s.name for s in got] == ["a.off", "b.off"]
+            got, want = ([s.eigenvalues for s in x] for x in (got, want))
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(ValueError, match=r"got an array of \|S\d+ of shape \(2,\)"):
+        LBOSpectrum(n_eigs=4).fit_transform(as_strings.astype(bytes))
+    with pytest.raises(ValueError, match=r"got an array of <U\d+ of shape \(1, 2\)"):
+        LBOSpectrum(n_eigs=4).fit_transform(as_strings[None, :])
+
+
+def test_errors_for_files_quote_the_path_as_given(tmp_path):
+    """Two subjects' files of one base name are told apart in every message."""
+    sphere = make_icosphere(2)
+    for subject in ("subjA", "subjB"):
+        (tmp_path / subject).mkdir()
+        _write_off(tmp_path / subject / "pisiform.off", sphere.vertices, sphere.faces)
+    broken = tmp_path / "subjB" / "pisiform.off"
+    broken.write_bytes(broken.read_bytes()[:200])  # truncated
+    paths = [str(tmp_path / "subjA" / "pisiform.off"), str(broken)]
+    for n_jobs in (1, 2):
+        with pytest.raises(ValueError, match=f"^{re.escape(str(broken))}: "):
+            LBOSpectrum(n_eigs=4, n_jobs=n_jobs, cache=False).fit_transform(paths)
+    # a readable file with a defect: the check's message also quotes the path
+    two = tmp_path / "subjB" / "two.off"
+    _write_off(two, np.vstack([sphere.vertices, sphere.vertices + 5.0]),
+               np.vstack([sphere.faces, sphere.faces + len(sphere.vertices)]))
+    with pytest.raises(ValueError, match=f"^{re.escape(str(two))}: .*2 connected components"):
+        LBOSpectrum(n_eigs=4).fit_transform([paths[0], str(two)])
+    with pytest.warns(MeshRepairWarning, match="^two.off: the mesh was repaired"):
+        repaired = LBOSpectrum(n_eigs=4, on_invalid="repair").fit_transform([two])[0]
+    assert repaired.name == "two.off" and repaired.mesh.name == str(two)
+    with pytest.raises(ValueError, match=r"^'.*bone\\x00.off': not a usable path \(embedded null"):
+        LBOSpectrum(n_eigs=4).fit_transform([sphere, str(tmp_path / "bone\0.off")])
 
 
 def test_lbo_spectrum_refuses_spectra_in_a_list():

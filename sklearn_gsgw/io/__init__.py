@@ -17,7 +17,7 @@ extension                  reader
 
 Every reader is plain Python and numpy (no reader can crash the interpreter), compares
 each count a file declares with the data it holds before allocating from it, and raises
-a ``ValueError`` whose message starts with the file name.
+a ``ValueError`` whose message starts with the file's path, as given.
 """
 
 from __future__ import annotations
@@ -78,7 +78,8 @@ def load_mesh(path) -> TriMesh:
     Raises
     ------
     ValueError
-        Naming the file, for an unknown extension or an unreadable, truncated or
+        Starting with the path as given (two files of one base name in different folders
+        are told apart), for an unknown extension or an unreadable, truncated or
         malformed file. A missing file raises :class:`MeshFileNotFoundError`, which
         is both a ``FileNotFoundError`` and a ``ValueError``; so is a symbolic link
         whose target is missing. A symbolic link loop is a ``ValueError`` that says so.
@@ -86,49 +87,52 @@ def load_mesh(path) -> TriMesh:
         ``ValueError`` naming the file and its size.
     """
     path = Path(os.fspath(path))
-    name = path.name
+    where = str(path)  # for the messages; the mesh is named after the base name
     suffix = path.suffix.lower()
     if suffix not in _READERS:
         known = ", ".join(SUPPORTED_FORMATS)
-        raise ValueError(f"{name}: unknown mesh format {path.suffix or '(none)'!r}; "
+        raise ValueError(f"{where}: unknown mesh format {path.suffix or '(none)'!r}; "
                          f"supported: {known}")
-    _check_path(path, name)
+    _check_path(path, where)
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise ValueError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
+        raise ValueError(f"{where}: cannot read the file ({exc.strerror or exc})") from None
     except MemoryError:
-        raise ValueError(f"{name}: the file is too large to read into memory") from None
+        raise ValueError(f"{where}: the file is too large to read into memory") from None
     if not data.strip():
-        raise ValueError(f"{name}: the file is empty")
+        raise ValueError(f"{where}: the file is empty")
     try:
         with np.errstate(invalid="ignore"):  # a signaling NaN in a file; validation reports it
-            vertices, faces = _READERS[suffix](data, name)
-            return TriMesh(vertices, faces, name)
+            vertices, faces = _READERS[suffix](data, where)
+            return TriMesh(vertices, faces, path.name)
     except (MemoryError, OverflowError) as exc:
         raise ValueError(
-            f"{name}: reading the file ({len(data)} bytes) needs more memory than is "
+            f"{where}: reading the file ({len(data)} bytes) needs more memory than is "
             f"available ({type(exc).__name__}); its declared sizes may be corrupt"
         ) from None
 
 
-def _check_path(path: Path, name: str) -> None:
-    """A regular file, or the reason it is not (missing, a broken link, a link loop)."""
+def _check_path(path: Path, where: str) -> None:
+    """A regular file, or the reason it is not (missing, a broken link, a link loop);
+    ``where``: the path as the messages quote it."""
     try:
         mode = os.stat(path).st_mode
+    except ValueError as exc:  # e.g. an embedded NUL byte
+        raise ValueError(f"{where!r}: not a usable path ({exc})") from None
     except FileNotFoundError:
         if os.path.islink(path):
             raise MeshFileNotFoundError(
-                f"{name}: broken symbolic link: {path} -> {os.readlink(path)} does not exist"
+                f"{where}: broken symbolic link to {os.readlink(path)}, which does not exist"
             ) from None
-        raise MeshFileNotFoundError(f"{name}: no such file: {path}") from None
+        raise MeshFileNotFoundError(f"{where}: no such file") from None
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise ValueError(f"{name}: symbolic link loop: {path} never resolves to a "
+            raise ValueError(f"{where}: symbolic link loop: the path never resolves to a "
                              "file") from None
-        raise ValueError(f"{name}: cannot access the file ({exc.strerror or exc})") from None
+        raise ValueError(f"{where}: cannot access the file ({exc.strerror or exc})") from None
     if not stat.S_ISREG(mode):
-        raise ValueError(f"{name}: not a regular file: {path}")
+        raise ValueError(f"{where}: not a regular file")
 
 
 def as_mesh(obj, *, name: str | None = None) -> TriMesh:
