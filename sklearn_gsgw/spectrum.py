@@ -390,13 +390,26 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     ValueError
         With ``laplacian="intrinsic_delaunay"``, if a triangle has an angle below
         ``MIN_INTRINSIC_DELAUNAY_ANGLE`` degrees (the message names the mesh, the
-        triangle and its angle).
+        triangle and its angle); if the vertex areas cannot be represented in float64
+        (coordinates beyond about ``1e+-150``).
+
+    Notes
+    -----
+    libigl works on the coordinates divided by ``u``, the power of two nearest below
+    their largest magnitude; the cotangent weights do not depend on the scale and the
+    areas are multiplied back by ``u^2``. Division by a power of two is exact, so for
+    coordinates of ordinary size the operators are bit for bit libigl's on the input,
+    while a bone given in units of 1e-80 or 1e+80 no longer under- or overflows inside
+    libigl (squared lengths, Heron's products of four lengths).
     """
     if mass not in MASS_TYPES:
         raise ValueError(f"mass must be one of {sorted(MASS_TYPES)}, got {mass!r}")
     if laplacian not in LAPLACIANS:
         raise ValueError(f"laplacian must be one of {LAPLACIANS}, got {laplacian!r}")
     V, F = mesh.vertices, mesh.faces
+    unit = _coordinate_unit(V)
+    if unit != 1.0:
+        V = V / unit
     if laplacian == "cotan":
         L = igl.cotmatrix(V, F)
     else:
@@ -408,7 +421,25 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     W = L.tocsr() + L.T
     W.data *= -0.5
     a = np.asarray(igl.massmatrix(V, F, MASS_TYPES[mass]).diagonal(), dtype=np.float64)
+    if unit != 1.0:
+        scaled = a * (unit * unit)
+        if np.any((a > 0) & ~((scaled >= np.finfo(np.float64).tiny) & (scaled < np.inf))):
+            raise ValueError(
+                f"{mesh.name}: coordinates of magnitude {np.max(np.abs(mesh.vertices)):.1e} "
+                "give vertex areas that float64 cannot represent (beyond its normal range); "
+                "rescale the mesh, e.g. to millimetres"
+            )
+        a = scaled
     return W, a
+
+
+def _coordinate_unit(vertices) -> float:
+    """``2^e`` with ``2^(e-1) <= max |vertices| < 2^e``; 1.0 for non-finite or zero
+    coordinates (the checks report those)."""
+    largest = float(np.max(np.abs(vertices))) if vertices.size else 0.0
+    if not 0.0 < largest < np.inf:
+        return 1.0
+    return float(np.ldexp(1.0, int(np.frexp(largest)[1])))
 
 
 def _smallest_angle(vertices, faces) -> tuple[float, int]:

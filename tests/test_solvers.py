@@ -255,7 +255,8 @@ def test_bad_arguments(bumpy_operators):
         solvers.solve_eigenpairs(W, a, 100000, name="m")
     bad = a.copy()
     bad[3] = 0.0
-    with pytest.raises(ValueError, match="^m: the mass matrix has 1 non-positive"):
+    with pytest.raises(ValueError, match="^m: the mass matrix has non-positive or non-finite "
+                                         "vertex areas at 1 vertices"):
         solvers.solve_eigenpairs(W, bad, 5, name="m")
     with pytest.raises(ValueError, match="solver must be one of"):
         solvers.solve_eigenpairs(W, a, 5, solver="magic")

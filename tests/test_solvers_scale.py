@@ -72,3 +72,47 @@ def test_real_meshes_scaled_by_1e6_and_1e_6(name):
         scaled = _spectrum(mesh.vertices * scale, mesh.faces)
         np.testing.assert_allclose(scaled.eigenvalues[1:] * scale**2,
                                    reference.eigenvalues[1:], rtol=1e-8)
+
+
+def test_operators_are_libigls_bit_for_bit_at_ordinary_scales(sphere2562):
+    """libigl runs on the coordinates divided by a power of two, which is exact."""
+    import igl
+    import scipy.sparse as sp
+
+    for scale in (1.0, 37.3, 1e-3, 1e6):
+        V, F = sphere2562.vertices * scale, sphere2562.faces
+        W, a = laplace_beltrami_operators(sphere2562.with_vertices(V))
+        L = sp.csc_matrix(igl.cotmatrix(V, F))
+        expected = L.tocsr() + L.T
+        expected.data *= -0.5
+        assert (W != expected).nnz == 0
+        np.testing.assert_array_equal(a, igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)
+                                      .diagonal())
+
+
+@pytest.mark.parametrize("scale", [1e-80, 1e-120, 1e-150, 1e80, 1e150])
+def test_extreme_scales_give_the_scaled_spectrum(sphere2562, scale):
+    """libigl's squared lengths and Heron products underflowed from about 1e-79 (a 1.6e-3
+    error at 1e-80 passed as verified; 1e-81 was refused for "non-positive areas")."""
+    reference = _spectrum(sphere2562.vertices, sphere2562.faces, k=12)
+    scaled = _spectrum(sphere2562.vertices * scale, sphere2562.faces, k=12)
+    np.testing.assert_allclose(scaled.eigenvalues[1:] * scale**2, reference.eigenvalues[1:],
+                               rtol=1e-10)
+    np.testing.assert_allclose(scaled.vertex_areas / scale**2, reference.vertex_areas,
+                               rtol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [1e-160, 1e-200, 1e160, 1e300])
+def test_areas_beyond_float64_are_refused(sphere2562, scale):
+    mesh = sphere2562.with_vertices(sphere2562.vertices * scale)
+    with pytest.raises(ValueError, match=rf"^{mesh.name}: coordinates of magnitude .* give "
+                                         "vertex areas that float64 cannot represent"):
+        laplace_beltrami_operators(mesh)
+
+
+def test_infinite_areas_are_counted_as_bad(sphere2562):
+    W, a = laplace_beltrami_operators(sphere2562)
+    a = a.copy()
+    a[[3, 5]] = [np.inf, 0.0]
+    with pytest.raises(ValueError, match="non-positive or non-finite vertex areas at 2 vertices"):
+        solvers.solve_eigenpairs(W, a, 6, name="m")

@@ -133,8 +133,9 @@ def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") 
     if not 1 <= k <= n:
         raise ValueError(f"{name}: n_eigs={k} must be between 1 and the {n} mesh vertices")
     if not np.all(np.isfinite(a)) or np.any(a <= 0):
-        raise ValueError(f"{name}: the mass matrix has {int(np.sum(~(a > 0)))} non-positive "
-                         "vertex areas (isolated or degenerate vertices)")
+        bad = int(np.count_nonzero(~(a > 0) | ~np.isfinite(a)))
+        raise ValueError(f"{name}: the mass matrix has non-positive or non-finite vertex "
+                         f"areas at {bad} vertices (isolated or degenerate vertices)")
     area = float(a.sum())
     values, vectors, residuals, orthonormality, method = _solve_unit_area(
         W, a / area, k, solver, name)
