@@ -61,6 +61,8 @@ class TriMesh:
 
     def __post_init__(self):
         name = str(self.name)
+        if np.iscomplexobj(self.vertices):  # float64 conversion would drop the imaginary part
+            raise ValueError(f"{name}: vertices must be real coordinates, got a complex array")
         try:
             vertices = np.array(self.vertices, dtype=np.float64, copy=True)
         except (TypeError, ValueError) as exc:

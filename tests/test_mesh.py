@@ -234,6 +234,8 @@ def test_several_problems_in_one_message():
         (np.eye(3), [[0, 1 + 2j, 2]], "faces must be integer indices, got dtype complex128"),
         (np.eye(3), [[0, 1, 2], [0, 1]], r"faces are not an \(n, 3\) array"),
         ([["x", 0, 0]] * 3, [[0, 1, 2]], "vertices are not a numeric array"),
+        (np.eye(3) * (1 + 1e-3j), [[0, 1, 2]], "vertices must be real coordinates, got a complex"),
+        ([[0, 0, 0], [1j, 0, 0], [0, 1, 0]], [[0, 1, 2]], "vertices must be real coordinates"),
     ],
 )
 def test_wrong_shapes_and_non_integer_faces_are_rejected_at_construction(vertices, faces,
