@@ -837,8 +837,10 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
         ----------
         X : list of meshes
             Anything :func:`sklearn_gsgw.io.as_mesh` accepts: TriMesh, path,
-            ``(V, F)`` tuple, dict, trimesh/pyvista/meshio objects. Item ``i`` is
-            named ``"X[i]"`` in error messages unless it carries a name.
+            ``(V, F)`` tuple, dict, trimesh/pyvista/meshio objects (a single mesh,
+            even a bare ``(V, F)`` pair, must be wrapped in a list). Item ``i`` is
+            named ``"X[i]"`` in error messages unless it carries a name; a file's
+            messages quote its path as given, its spectrum is named after the file.
 
         Returns
         -------
