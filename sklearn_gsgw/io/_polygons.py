@@ -20,6 +20,18 @@ def parse_numbers(tokens, dtype, name: str, what: str) -> np.ndarray:
         ) from None
 
 
+def as_integers(values, name: str, what: str) -> np.ndarray:
+    """Index values as int64. Float values (ascii PLY, float-typed VTK arrays) must be
+    finite whole numbers that int64 holds; anything else is refused, never truncated."""
+    values = np.asarray(values)
+    if values.dtype.kind == "f":
+        bad = ~(np.isfinite(values) & (values == np.round(values)) & (np.abs(values) < 2.0**63))
+        if np.any(bad):
+            raise ValueError(f"{name}: {what} must be integers, got {values[bad][0].item()!r} "
+                             "(corrupt file?)")
+    return values.astype(np.int64)
+
+
 def line_number(data: bytes, position: int) -> int:
     """1-based number of the line of ``data`` that holds byte ``position``."""
     return data.count(b"\n", 0, position) + 1
@@ -81,8 +93,8 @@ def strip_triangulate(connectivity: np.ndarray, offsets: np.ndarray, name: str) 
 
 def _cells(connectivity, offsets, name: str, what: str):
     """Checked int64 ``(connectivity, offsets, sizes)``; every cell has >= 3 corners."""
-    connectivity = np.asarray(connectivity, dtype=np.int64)
-    offsets = np.asarray(offsets, dtype=np.int64)
+    connectivity = as_integers(connectivity, name, f"the corner indices of the {what}")
+    offsets = as_integers(offsets, name, f"the offsets of the {what}")
     _check_offsets(offsets, len(connectivity), name, what)
     sizes = np.diff(offsets)
     short = np.flatnonzero(sizes < 3)

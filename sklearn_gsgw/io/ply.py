@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._polygons import check_text_end, fan_triangulate, parse_numbers
+from ._polygons import as_integers, check_text_end, fan_triangulate, parse_numbers
 
 __all__ = ["read_ply"]
 
@@ -260,9 +260,7 @@ def _faces(lists, name: str) -> np.ndarray:
 
 def _integers(values: np.ndarray, name: str) -> np.ndarray:
     """Face indices as int64; ascii PLY values are parsed as floats and must be whole."""
-    if values.dtype.kind == "f" and not np.all(np.isfinite(values) & (values == np.round(values))):
-        raise ValueError(f"{name}: PLY face indices must be integers")
-    return values.astype(np.int64)
+    return as_integers(values, name, "PLY face indices")
 
 
 def read_ply(data: bytes, name: str):

@@ -18,6 +18,7 @@ import re
 import numpy as np
 
 from ._polygons import (
+    as_integers,
     check_text_end,
     counts_to_offsets,
     fan_triangulate,
@@ -183,7 +184,8 @@ def _read_cells(cursor: _Cursor, words, line, modern: bool, section: str):
         header = (cursor.line() or "").split()
         if len(header) != 2 or header[0].upper() != expected:
             raise cursor.error(f"{section}: expected an {expected} array (file is truncated?)")
-        arrays[expected] = cursor.values(count, header[1], f"{section} {expected}")
+        what = f"{section} {expected}"
+        arrays[expected] = as_integers(cursor.values(count, header[1], what), cursor.name, what)
         _skip_following_metadata(cursor)
     offsets = arrays["OFFSETS"] if n_first else np.zeros(1, dtype=np.int64)
     return arrays["CONNECTIVITY"], offsets

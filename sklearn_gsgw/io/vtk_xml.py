@@ -33,7 +33,13 @@ import zlib
 
 import numpy as np
 
-from ._polygons import fan_triangulate, parse_numbers, strip_triangulate, to_global_indices
+from ._polygons import (
+    as_integers,
+    fan_triangulate,
+    parse_numbers,
+    strip_triangulate,
+    to_global_indices,
+)
 
 __all__ = ["read_vtk_xml"]
 
@@ -288,11 +294,13 @@ def read_vtk_xml(data: bytes, name: str):
             offsets = _data_array(cells, "offsets")
             if connectivity is None or offsets is None:
                 raise vtk.error(f"{section} needs 'connectivity' and 'offsets' DataArrays")
-            ends = vtk.array(offsets, f"{section} offsets", n_cells)
+            ends = as_integers(vtk.array(offsets, f"{section} offsets", n_cells), name,
+                               f"{section} offsets")
             if ends[0] < 0 or np.any(np.diff(ends) < 0):
                 raise vtk.error(f"{section} offsets: not a non-decreasing list of "
                                 "non-negative ends (corrupt file?)")
-            corners = vtk.array(connectivity, f"{section} connectivity", int(ends[-1]))
+            corners = as_integers(vtk.array(connectivity, f"{section} connectivity",
+                                            int(ends[-1])), name, f"{section} connectivity")
             starts = np.concatenate([[0], ends])
             local = triangulate(corners, starts, name)
             faces.append(to_global_indices(local, n_before, n_points))
