@@ -8,6 +8,8 @@ Every file is written here, under pytest's ``tmp_path``.
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 import pytest
 
@@ -88,3 +90,56 @@ def test_vtk5_float_indices_must_be_integers(tmp_path, offsets, connectivity, pr
         load_mesh(path)
     whole = _write(tmp_path, "g.vtk", _vtk51("0 3 6", "0 1 2 0 2 1"))
     assert load_mesh(whole).faces.tolist() == [[0, 1, 2], [0, 2, 1]]
+
+
+# ------------------------------------------------------------------------------------
+# 5. a leading UTF-8 byte order mark is ignored in the text formats
+# ------------------------------------------------------------------------------------
+
+BOM = b"\xef\xbb\xbf"
+_TETRA_TEXT = {
+    "obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    "off": "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n",
+    "ply": ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 4\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"),
+    "vtk": ("# vtk DataFile Version 4.2\nt\nASCII\nDATASET POLYDATA\nPOINTS 4 double\n"
+            "0 0 0 1 0 0 0 1 0 0 0 1\nPOLYGONS 4 16\n3 0 2 1 3 0 1 3 3 0 3 2 3 1 2 3\n"),
+    "vtp": f"""<?xml version="1.0"?>
+<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian"><PolyData>
+<Piece NumberOfPoints="4" NumberOfPolys="4"><Points>
+<DataArray type="Float64" NumberOfComponents="3" format="ascii">0 0 0 1 0 0 0 1 0 0 0 1</DataArray>
+</Points><Polys>
+<DataArray type="Int64" Name="connectivity" format="ascii">{" ".join(map(str, TETRA_FACES.ravel()))}
+</DataArray><DataArray type="Int64" Name="offsets" format="ascii">3 6 9 12</DataArray>
+</Polys></Piece></PolyData></VTKFile>
+""",
+    "iv": ("#Inventor V2.1 ascii\nSeparator {\nCoordinate3 { point [0 0 0, 1 0 0, 0 1 0, 0 0 1] }\n"
+           "IndexedFaceSet { coordIndex [0, 2, 1, -1, 0, 1, 3, -1, 0, 3, 2, -1, 1, 2, 3, -1] }"
+           "\n}\n"),
+    "stl": "solid t\n" + "".join(
+        "facet normal 0 0 0\nouter loop\n"
+        + "".join(f"vertex {x:g} {y:g} {z:g}\n" for x, y, z in TETRA_VERTICES[face])
+        + "endloop\nendfacet\n" for face in TETRA_FACES) + "endsolid t\n",
+}
+
+
+@pytest.mark.parametrize("ext", sorted(_TETRA_TEXT))
+def test_leading_bom_is_ignored(tmp_path, ext):
+    """An OBJ lost its first vertex (the 'v' after the BOM was not a statement); the other
+    formats refused the file, STL with a misleading binary triangle count."""
+    plain = load_mesh(_write(tmp_path, f"plain.{ext}", _TETRA_TEXT[ext]))
+    with_bom = load_mesh(_write(tmp_path, f"bom.{ext}", BOM + _TETRA_TEXT[ext].encode()))
+    np.testing.assert_array_equal(with_bom.vertices, plain.vertices)
+    np.testing.assert_array_equal(with_bom.faces, plain.faces)
+    assert len(plain.vertices) == 4 and len(plain.faces) == 4
+
+
+def test_binary_stl_header_may_start_with_bom_bytes(tmp_path):
+    """A binary STL's 80-byte header is free: bytes that look like a BOM stay header."""
+    header = (BOM + b"solid binary").ljust(80, b" ")
+    corners = TETRA_VERTICES[TETRA_FACES].astype("<f4")
+    records = b"".join(bytes(12) + c.tobytes() + bytes(2) for c in corners)
+    path = _write(tmp_path, "b.stl", header + struct.pack("<I", 4) + records)
+    mesh = load_mesh(path)
+    assert len(mesh.vertices) == 4 and len(mesh.faces) == 4

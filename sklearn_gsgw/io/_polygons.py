@@ -32,6 +32,12 @@ def as_integers(values, name: str, what: str) -> np.ndarray:
     return values.astype(np.int64)
 
 
+def strip_bom(data: bytes) -> bytes:
+    """``data`` without a leading UTF-8 byte order mark, which some editors write at the
+    start of a text file (line numbers stay the same)."""
+    return data[3:] if data.startswith(b"\xef\xbb\xbf") else data
+
+
 def line_number(data: bytes, position: int) -> int:
     """1-based number of the line of ``data`` that holds byte ``position``."""
     return data.count(b"\n", 0, position) + 1

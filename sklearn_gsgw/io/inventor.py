@@ -15,7 +15,7 @@ import re
 
 import numpy as np
 
-from ._polygons import fan_triangulate, parse_numbers, to_global_indices
+from ._polygons import fan_triangulate, parse_numbers, strip_bom, to_global_indices
 
 __all__ = ["read_inventor"]
 
@@ -53,6 +53,7 @@ def _faces_from_index(index: np.ndarray, name: str) -> np.ndarray:
 
 def read_inventor(data: bytes, name: str):
     """Parse an Open Inventor / VRML 1.0 ascii file; return ``(vertices, faces)``."""
+    data = strip_bom(data)
     if not _HEADER.match(data):
         raise ValueError(
             f"{name}: not an Open Inventor / VRML 1.0 ascii file "

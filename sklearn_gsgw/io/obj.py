@@ -18,7 +18,7 @@ import re
 
 import numpy as np
 
-from ._polygons import check_text_end, fan_triangulate, line_number, parse_numbers
+from ._polygons import check_text_end, fan_triangulate, line_number, parse_numbers, strip_bom
 
 __all__ = ["read_obj"]
 
@@ -94,6 +94,7 @@ def _all_integers(text: bytes) -> bool:
 
 def read_obj(data: bytes, name: str):
     """Parse an OBJ file; return ``(vertices (m, 3), faces (n, 3))``."""
+    data = strip_bom(data)
     check_text_end(data, name)
     rows = _payloads(data)
     is_vertex = np.array([keyword == b"v" for keyword, _, _ in rows], dtype=bool)

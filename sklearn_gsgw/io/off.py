@@ -19,7 +19,7 @@ import re
 
 import numpy as np
 
-from ._polygons import check_text_end, fan_triangulate, parse_numbers
+from ._polygons import check_text_end, fan_triangulate, parse_numbers, strip_bom
 
 __all__ = ["read_off"]
 
@@ -103,6 +103,7 @@ def _faces(numbers, texts, name: str) -> np.ndarray:
 
 def read_off(data: bytes, name: str):
     """Parse an OFF file; return ``(vertices (m, 3), faces (n, 3))``."""
+    data = strip_bom(data)
     numbers, texts = _content_lines(data)
     n_vertices, n_faces, first = _header(numbers, texts, name)
     available = len(texts) - first

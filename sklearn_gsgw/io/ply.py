@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._polygons import as_integers, check_text_end, fan_triangulate, parse_numbers
+from ._polygons import as_integers, check_text_end, fan_triangulate, parse_numbers, strip_bom
 
 __all__ = ["read_ply"]
 
@@ -265,6 +265,7 @@ def _integers(values: np.ndarray, name: str) -> np.ndarray:
 
 def read_ply(data: bytes, name: str):
     """Parse a PLY file; return ``(vertices (m, 3), faces (n, 3))``."""
+    data = strip_bom(data)  # before the header, which is text even in a binary file
     fmt, elements, body_start = _parse_header(data, name)
     body = data[body_start:]
     if fmt == "ascii":

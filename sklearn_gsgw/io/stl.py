@@ -23,7 +23,7 @@ import re
 
 import numpy as np
 
-from ._polygons import line_number, merge_exact_duplicates, parse_numbers
+from ._polygons import line_number, merge_exact_duplicates, parse_numbers, strip_bom
 
 __all__ = ["read_stl"]
 
@@ -90,10 +90,11 @@ def read_stl(data: bytes, name: str):
     """Parse a binary or ascii STL; return ``(vertices (m, 3), faces (n, 3))`` with
     duplicate corners merged."""
     n = _binary_count(data)
+    text = strip_bom(data)  # a BOM only if ascii: a binary header may start with any bytes
     if n is not None and len(data) == 84 + 50 * n:
         corners = _read_binary(data, name)
-    elif _is_ascii(data):
-        corners = _read_ascii(data, name)
+    elif _is_ascii(text):
+        corners = _read_ascii(text, name)
     else:
         corners = _read_binary(data, name)
     faces = np.arange(len(corners), dtype=np.int64).reshape(-1, 3)

@@ -23,6 +23,7 @@ from ._polygons import (
     counts_to_offsets,
     fan_triangulate,
     parse_numbers,
+    strip_bom,
     strip_triangulate,
 )
 
@@ -193,6 +194,7 @@ def _read_cells(cursor: _Cursor, words, line, modern: bool, section: str):
 
 def read_vtk_legacy(data: bytes, name: str):
     """Parse a legacy VTK POLYDATA file; return ``(vertices (m, 3), faces (n, 3))``."""
+    data = strip_bom(data)  # before the header, which is text even in a binary file
     cursor = _Cursor(data, name)
     major, _ = _read_header(cursor)
     if not cursor.binary:
