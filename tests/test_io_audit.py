@@ -143,3 +143,46 @@ def test_binary_stl_header_may_start_with_bom_bytes(tmp_path):
     path = _write(tmp_path, "b.stl", header + struct.pack("<I", 4) + records)
     mesh = load_mesh(path)
     assert len(mesh.vertices) == 4 and len(mesh.faces) == 4
+
+
+# ------------------------------------------------------------------------------------
+# 6. a repeated PLY vertex or face element (or property) is refused, not half dropped
+# ------------------------------------------------------------------------------------
+
+_PLY_VERTEX = "element vertex {n}\nproperty float x\nproperty float y\nproperty float z\n"
+_PLY_FACE = "element face {n}\nproperty list uchar int vertex_indices\n"
+_TETRA_BODY = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n"
+
+
+@pytest.mark.parametrize(
+    "elements,body,problem",
+    [
+        (_PLY_VERTEX.format(n=4) + _PLY_FACE.format(n=2) + _PLY_FACE.format(n=2), _TETRA_BODY,
+         "the PLY header declares 2 'face' elements; a mesh file has one"),
+        (_PLY_VERTEX.format(n=2) + _PLY_VERTEX.format(n=4) + _PLY_FACE.format(n=4),
+         "7 7 7\n8 8 8\n" + _TETRA_BODY,
+         "the PLY header declares 2 'vertex' elements; a mesh file has one"),
+        (_PLY_VERTEX.format(n=4).replace("y\n", "y\nproperty float x\n") + _PLY_FACE.format(n=4),
+         _TETRA_BODY.replace(" 0 0\n", " 0 0 5\n", 1).replace(
+             "1 0 0\n0 1 0\n0 0 1\n", "1 0 0 5\n0 1 5 0\n0 0 5 1\n"),
+         "the PLY element 'vertex' declares the property 'x' twice"),
+    ],
+    ids=["face twice", "vertex twice", "property twice"],
+)
+def test_ply_repeated_element_or_property_is_refused(tmp_path, elements, body, problem):
+    path = _write(tmp_path, "r.ply", "ply\nformat ascii 1.0\n" + elements + "end_header\n" + body)
+    with pytest.raises(ValueError, match=rf"^(.*/)?r\.ply: {problem}"):
+        load_mesh(path)
+
+
+def test_ply_binary_repeated_property_is_refused(tmp_path):
+    """Binary: numpy's 'field 'x' occurs more than once', without the file's name, before."""
+    header = ("ply\nformat binary_little_endian 1.0\n"
+              + _PLY_VERTEX.format(n=4).replace("y\n", "y\nproperty float x\n")
+              + _PLY_FACE.format(n=4) + "end_header\n").encode()
+    body = np.zeros((4, 4), "<f4").tobytes() + b"".join(
+        struct.pack("<B3i", 3, *face) for face in TETRA_FACES)
+    path = _write(tmp_path, "r.ply", header + body)
+    with pytest.raises(ValueError, match=r"^(.*/)?r\.ply: the PLY element 'vertex' declares "
+                                         r"the property 'x' twice"):
+        load_mesh(path)

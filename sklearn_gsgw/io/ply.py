@@ -72,7 +72,24 @@ def _parse_header(data: bytes, name: str):
             raise ValueError(f"{name}: malformed PLY header line {raw[:60]!r}") from None
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
         raise ValueError(f"{name}: unknown PLY format {fmt!r}")
+    _check_unique(elements, name)
     return fmt, elements, body_start
+
+
+def _check_unique(elements, name: str) -> None:
+    """One vertex and one face element, and distinct property names in each element: of
+    two, one would be dropped without a word."""
+    for kind in ("vertex", "face"):
+        n = sum(e.name == kind for e in elements)
+        if n > 1:
+            raise ValueError(f"{name}: the PLY header declares {n} '{kind}' elements; a mesh "
+                             "file has one")
+    for element in elements:
+        names = [p[0] for p in element.properties]
+        twice = next((p for i, p in enumerate(names) if p in names[:i]), None)
+        if twice is not None:
+            raise ValueError(f"{name}: the PLY element '{element.name}' declares the property "
+                             f"'{twice}' twice")
 
 
 class _Body:
