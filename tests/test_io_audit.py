@@ -186,3 +186,41 @@ def test_ply_binary_repeated_property_is_refused(tmp_path):
     with pytest.raises(ValueError, match=r"^(.*/)?r\.ply: the PLY element 'vertex' declares "
                                          r"the property 'x' twice"):
         load_mesh(path)
+
+
+# ------------------------------------------------------------------------------------
+# 7. free text that holds a keyword: an STL solid's name, a PLY comment
+# ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("solid", ["facet model", "FACET", "outer facet normal"])
+def test_stl_solid_name_may_hold_the_word_facet(tmp_path, solid):
+    """It was refused as 'line 1: malformed facet'."""
+    text = _TETRA_TEXT["stl"].replace("solid t\n", f"solid {solid}\n").replace(
+        "endsolid t\n", f"endsolid {solid}\n")
+    mesh = load_mesh(_write(tmp_path, "s.stl", text))
+    assert len(mesh.vertices) == 4 and len(mesh.faces) == 4
+
+
+def test_stl_malformed_facet_still_named_by_line(tmp_path):
+    text = _TETRA_TEXT["stl"].replace("solid t\n", "solid facet\n").replace(
+        "vertex 0 0 1\n", "", 1)  # from the second facet, lines 9 to 15
+    with pytest.raises(ValueError, match=r"^(.*/)?s\.stl: line 9: malformed facet"):
+        load_mesh(_write(tmp_path, "s.stl", text))
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_ply_comment_may_hold_end_header(tmp_path, binary):
+    """The header ends at a line that is 'end_header'; a comment holding the word made a
+    valid file fail with "'element' is not a number"."""
+    fmt = "binary_little_endian" if binary else "ascii"
+    header = (f"ply\nformat {fmt} 1.0\ncomment the end_header line follows the elements\n"
+              + _PLY_VERTEX.format(n=4) + _PLY_FACE.format(n=4) + "end_header\n")
+    if binary:
+        body = TETRA_VERTICES.astype("<f4").tobytes() + b"".join(
+            struct.pack("<B3i", 3, *face) for face in TETRA_FACES)
+    else:
+        body = _TETRA_BODY.encode()
+    mesh = load_mesh(_write(tmp_path, "c.ply", header.encode() + body))
+    np.testing.assert_array_equal(mesh.vertices, TETRA_VERTICES)
+    np.testing.assert_array_equal(mesh.faces, TETRA_FACES)

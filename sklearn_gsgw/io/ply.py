@@ -17,6 +17,8 @@ refused as truncated.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ._polygons import as_integers, check_text_end, fan_triangulate, parse_numbers, strip_bom
@@ -30,6 +32,7 @@ _TYPES = {
     "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
 }
 _FACE_LISTS = ("vertex_indices", "vertex_index")
+_END_HEADER = re.compile(rb"^[ \t]*end_header[ \t\r]*$", re.MULTILINE)  # a line, not a word
 
 
 class _Element:
@@ -43,9 +46,10 @@ class _Element:
 
 
 def _parse_header(data: bytes, name: str):
-    end = data.find(b"end_header")
-    if not data.startswith(b"ply") or end < 0:
+    match = _END_HEADER.search(data)
+    if not data.startswith(b"ply") or match is None:
         raise ValueError(f"{name}: not a PLY file (no 'ply' ... 'end_header' header)")
+    end = match.start()
     newline = data.find(b"\n", end)
     body_start = len(data) if newline < 0 else newline + 1
     fmt, elements = None, []

@@ -36,6 +36,8 @@ _FACET = re.compile(
     re.IGNORECASE,
 )
 _FACET_START = re.compile(rb"\bfacet\b", re.IGNORECASE)
+# the solid's name, free text that may hold the word "facet", runs to the end of its line
+_NAME_LINE = re.compile(rb"^[ \t]*(?:end)?solid\b[^\n]*", re.IGNORECASE | re.MULTILINE)
 
 
 def _binary_count(data: bytes):
@@ -71,6 +73,7 @@ def _read_ascii(data: bytes, name: str):
     tail = data[-1024:].rstrip().lower()
     if not re.search(rb"\bendsolid\b[^\n]*\Z", tail):
         raise ValueError(f"{name}: ascii STL does not end with 'endsolid' (truncated file?)")
+    data = _NAME_LINE.sub(lambda m: b" " * len(m[0]), data)  # same length: same line numbers
     starts = [m.start() for m in _FACET_START.finditer(data)]
     facets = list(_FACET.finditer(data))
     if len(facets) != len(starts):
