@@ -224,3 +224,42 @@ def test_ply_comment_may_hold_end_header(tmp_path, binary):
     mesh = load_mesh(_write(tmp_path, "c.ply", header.encode() + body))
     np.testing.assert_array_equal(mesh.vertices, TETRA_VERTICES)
     np.testing.assert_array_equal(mesh.faces, TETRA_FACES)
+
+
+# ------------------------------------------------------------------------------------
+# 9. '1_0' is not a number in any mesh format (Python and numpy read it as 10)
+# ------------------------------------------------------------------------------------
+
+
+def _replace_once(text, old, new):
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+_UNDERSCORES = [
+    ("off", "1 0 0\n", "1_0 0 0\n", "1_0"),       # a vertex coordinate
+    ("off", "4 4 0\n", "4 0_4 0\n", "0_4"),       # a header count
+    ("off", "3 1 2 3\n", "3 1 2 0_3\n", "0_3"),   # a face corner (all-triangle path)
+    ("off", "3 1 2 3\n", "3 1 2 0_3 7\n", "0_3"),  # (face-by-face path)
+    ("obj", "v 1 0 0\n", "v 1_0 0 0\n", "1_0"),
+    ("obj", "f 2 3 4\n", "f 2 3 0_4\n", "0_4"),
+    ("ply", "element face 4\n", "element face 0_4\n", "0_4"),
+    ("ply", "1 0 0\n", "1_0 0 0\n", "1_0"),
+    ("ply", "3 1 2 3\n", "3 1 2 0_3\n", "0_3"),
+    ("vtk", "POINTS 4 double", "POINTS 0_4 double", "0_4"),
+    ("vtk", "3 1 2 3\n", "3 1 2 0_3\n", "0_3"),
+    ("vtp", 'NumberOfPoints="4"', 'NumberOfPoints="0_4"', "0_4"),
+    ("vtp", ">3 6 9 12<", ">3 6 9 1_2<", "1_2"),
+    ("vtp", 'NumberOfPoints="4"', 'NumberOfPoints="\u0664"', "\u0664"),  # an Arabic-Indic 4
+    ("iv", "1 0 0,", "1_0 0 0,", "1_0"),
+    ("iv", "1, 2, 3, -1]", "1, 2, 0_3, -1]", "0_3"),
+    ("stl", "vertex 1 0 0\n", "vertex 1_0 0 0\n", "1_0"),
+]
+
+
+@pytest.mark.parametrize("ext,old,new,token", _UNDERSCORES,
+                         ids=[f"{ext} {token}" for ext, _, _, token in _UNDERSCORES])
+def test_numbers_with_underscores_are_refused(tmp_path, ext, old, new, token):
+    path = _write(tmp_path, f"u.{ext}", _replace_once(_TETRA_TEXT[ext], old, new))
+    with pytest.raises(ValueError, match=rf"^(.*/)?u\.{ext}: .*{token}"):
+        load_mesh(path)

@@ -9,8 +9,14 @@ from ..mesh import _duplicate_groups
 
 
 def parse_numbers(tokens, dtype, name: str, what: str) -> np.ndarray:
-    """Convert a list of byte tokens to a numeric array; ValueError naming ``what`` otherwise."""
+    """Convert a list of byte tokens to a numeric array; ValueError naming ``what`` otherwise.
+
+    Python and numpy read ``1_0`` as 10; no mesh format has such numbers, so a token with
+    an underscore is refused rather than reinterpreted.
+    """
     try:
+        if b"_" in b"".join(tokens):
+            raise ValueError
         return np.array(tokens, dtype=dtype)
     except (ValueError, OverflowError, TypeError):
         bad = next((t for t in tokens if not _is_number(t, dtype)), tokens[0] if tokens else b"")
@@ -18,6 +24,14 @@ def parse_numbers(tokens, dtype, name: str, what: str) -> np.ndarray:
             f"{name}: {what}: {bad[:40].decode(errors='replace')!r} is not a number "
             f"(truncated or malformed file?)"
         ) from None
+
+
+def parse_int(token) -> int:
+    """``int()`` of a count or index token (str or bytes), without what Python adds to the
+    formats' integers: underscores (``1_0``) and non-ascii digits raise ValueError."""
+    if not token.isascii() or ("_" if isinstance(token, str) else b"_") in token:
+        raise ValueError(f"not an integer: {token!r}")
+    return int(token)
 
 
 def as_integers(values, name: str, what: str) -> np.ndarray:
@@ -64,6 +78,8 @@ _NUMBER_END = frozenset(bytes([c]) for c in b"0123456789.+-eE")
 
 def _is_number(token: bytes, dtype) -> bool:
     try:
+        if b"_" in token:
+            raise ValueError
         np.array([token], dtype=dtype)
     except (ValueError, OverflowError, TypeError):
         return False

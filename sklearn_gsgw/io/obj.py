@@ -69,6 +69,8 @@ def _faces(rows, vertex_rows_before: np.ndarray, data: bytes, name: str) -> np.n
         )
     tokens = b" ".join(texts).split()
     try:
+        if b"_" in b"".join(tokens):  # int() reads 1_0 as 10
+            raise ValueError
         corners = np.array(tokens, dtype=np.int64)
     except (ValueError, OverflowError):
         bad = next(i for i, text in enumerate(texts) if not _all_integers(text))
@@ -86,6 +88,8 @@ def _faces(rows, vertex_rows_before: np.ndarray, data: bytes, name: str) -> np.n
 
 def _all_integers(text: bytes) -> bool:
     try:
+        if b"_" in text:
+            raise ValueError
         np.array(text.split(), dtype=np.int64)
     except (ValueError, OverflowError):
         return False

@@ -19,7 +19,7 @@ import re
 
 import numpy as np
 
-from ._polygons import check_text_end, fan_triangulate, parse_numbers, strip_bom
+from ._polygons import check_text_end, fan_triangulate, parse_int, parse_numbers, strip_bom
 
 __all__ = ["read_off"]
 
@@ -50,7 +50,7 @@ def _header(numbers, texts, name: str):
         counts = texts[1].split() if len(texts) > 1 else []
         first = 2
     try:
-        n_vertices, n_faces = (int(c) for c in counts[:2])
+        n_vertices, n_faces = (parse_int(c) for c in counts[:2])
         if len(counts) < 2 or len(counts) > 3 or n_vertices < 0 or n_faces < 0:
             raise ValueError
     except ValueError:
@@ -83,8 +83,8 @@ def _faces(numbers, texts, name: str) -> np.ndarray:
     connectivity, sizes = [], []
     for number, text, words in zip(numbers, texts, rows, strict=True):
         try:
-            k = int(words[0])
-            corners = [int(w) for w in words[1:1 + k]]
+            k = parse_int(words[0])
+            corners = [parse_int(w) for w in words[1:1 + k]]
         except ValueError:
             raise ValueError(f"{name}: line {number}: a face must be 'k i_1 .. i_k' with "
                              f"integers, got {text.strip()[:60].decode(errors='replace')!r}"

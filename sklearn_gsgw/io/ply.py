@@ -21,7 +21,14 @@ import re
 
 import numpy as np
 
-from ._polygons import as_integers, check_text_end, fan_triangulate, parse_numbers, strip_bom
+from ._polygons import (
+    as_integers,
+    check_text_end,
+    fan_triangulate,
+    parse_int,
+    parse_numbers,
+    strip_bom,
+)
 
 __all__ = ["read_ply"]
 
@@ -61,9 +68,9 @@ def _parse_header(data: bytes, name: str):
             if words[0] == "format":
                 fmt = words[1]
             elif words[0] == "element":
-                if int(words[2]) < 0:
+                if parse_int(words[2]) < 0:
                     raise ValueError
-                elements.append(_Element(words[1], int(words[2])))
+                elements.append(_Element(words[1], parse_int(words[2])))
             elif words[0] == "property" and words[1] == "list":
                 elements[-1].properties.append(
                     (words[4], np.dtype(_TYPES[words[3]]), np.dtype(_TYPES[words[2]]))

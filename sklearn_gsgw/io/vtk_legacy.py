@@ -22,6 +22,7 @@ from ._polygons import (
     check_text_end,
     counts_to_offsets,
     fan_triangulate,
+    parse_int,
     parse_numbers,
     strip_bom,
     strip_triangulate,
@@ -124,7 +125,7 @@ class _Cursor:
 
 def _ints(words: list[str], count: int, cursor: _Cursor, line: str) -> list[int]:
     try:
-        values = [int(w) for w in words[1:1 + count]]
+        values = [parse_int(w) for w in words[1:1 + count]]
     except ValueError:
         values = []
     if len(values) != count or any(v < 0 for v in values):

@@ -36,6 +36,7 @@ import numpy as np
 from ._polygons import (
     as_integers,
     fan_triangulate,
+    parse_int,
     parse_numbers,
     strip_triangulate,
     to_global_indices,
@@ -94,7 +95,7 @@ class _File:
         """A non-negative integer attribute (0 when absent)."""
         text = element.get(key, "0")
         try:
-            value = int(text)
+            value = parse_int(text)
         except ValueError:
             value = -1
         if value < 0:
