@@ -9,6 +9,7 @@ Every file is written here, under pytest's ``tmp_path``.
 from __future__ import annotations
 
 import struct
+import zlib
 
 import numpy as np
 import pytest
@@ -262,4 +263,34 @@ _UNDERSCORES = [
 def test_numbers_with_underscores_are_refused(tmp_path, ext, old, new, token):
     path = _write(tmp_path, f"u.{ext}", _replace_once(_TETRA_TEXT[ext], old, new))
     with pytest.raises(ValueError, match=rf"^(.*/)?u\.{ext}: .*{token}"):
+        load_mesh(path)
+
+
+# ------------------------------------------------------------------------------------
+# 2. a compressed appended VTP array whose block header declares too many blocks
+# ------------------------------------------------------------------------------------
+
+
+def _zlib_blocks(raw, n_blocks=1):
+    packed = zlib.compress(raw)
+    return struct.pack("<4I", n_blocks, len(raw), len(raw), len(packed)) + packed
+
+
+@pytest.mark.parametrize("n_blocks", [10**6, 2**32 - 1])
+def test_vtp_appended_compressed_header_with_too_many_blocks(tmp_path, n_blocks):
+    """numpy's bare 'buffer size must be a multiple of element size' before."""
+    points = _zlib_blocks(TETRA_VERTICES.astype("<f8").tobytes(), n_blocks)
+    connectivity = _zlib_blocks(TETRA_FACES.astype("<i8").tobytes())
+    offsets = _zlib_blocks(np.array([3, 6, 9, 12], "<i8").tobytes())
+    xml = f"""<VTKFile type="PolyData" byte_order="LittleEndian" header_type="UInt32"
+ compressor="vtkZLibDataCompressor"><PolyData><Piece NumberOfPoints="4" NumberOfPolys="4">
+<Points><DataArray type="Float64" NumberOfComponents="3" format="appended"
+ offset="{len(connectivity) + len(offsets)}"/></Points>
+<Polys><DataArray type="Int64" Name="connectivity" format="appended" offset="0"/>
+<DataArray type="Int64" Name="offsets" format="appended" offset="{len(connectivity)}"/>
+</Polys></Piece></PolyData><AppendedData encoding="raw">_""".encode()
+    path = _write(tmp_path, "z.vtp", xml + connectivity + offsets + points
+                  + b"\n</AppendedData></VTKFile>\n")
+    with pytest.raises(ValueError, match=r"^(.*/)?z\.vtp: Points: compressed block header is "
+                                         r"truncated"):
         load_mesh(path)

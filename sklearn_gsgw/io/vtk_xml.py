@@ -187,9 +187,10 @@ class _File:
         if len(block) < 3 * size:
             raise self.error(f"{what}: appended data is truncated")
         n_blocks = int(np.frombuffer(block, self.header, 1)[0])
-        header = np.frombuffer(block[: (3 + n_blocks) * size], self.header)
-        if len(header) < 3 + n_blocks:
-            raise self.error(f"{what}: compressed block header is truncated")
+        if len(block) < (3 + n_blocks) * size:
+            raise self.error(f"{what}: compressed block header is truncated (it declares "
+                             f"{n_blocks} blocks)")
+        header = np.frombuffer(block, self.header, 3 + n_blocks)
         return self._decompress_blocks(block[(3 + n_blocks) * size:], header, what, nbytes)
 
     def _appended_base64(self, text: bytes, what: str, nbytes: int) -> bytes:
