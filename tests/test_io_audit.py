@@ -294,3 +294,15 @@ def test_vtp_appended_compressed_header_with_too_many_blocks(tmp_path, n_blocks)
     with pytest.raises(ValueError, match=r"^(.*/)?z\.vtp: Points: compressed block header is "
                                          r"truncated"):
         load_mesh(path)
+
+
+# ------------------------------------------------------------------------------------
+# 10. 'fo', the obsolete OBJ face keyword, is a face
+# ------------------------------------------------------------------------------------
+
+
+def test_obj_fo_lines_are_faces(tmp_path):
+    """They were skipped silently, as statements that are not geometry."""
+    text = _replace_once(_TETRA_TEXT["obj"], "f 1 2 4\n", "fo 1 2 4\n")
+    mesh = load_mesh(_write(tmp_path, "fo.obj", text))
+    np.testing.assert_array_equal(mesh.faces, TETRA_FACES)

@@ -3,10 +3,10 @@
 Written in Python, although libigl reads OBJ, because libigl 2.6 kills the process on a
 face with one corner and silently drops faces with two. Vertices are the first three
 numbers of each ``v`` line (a ``w`` or vertex colours after them are ignored); faces
-are the ``f`` lines, whose corners may be ``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``
-and negative (relative: ``-1`` is the latest vertex defined above the face). Polygons
-are fan-triangulated. Other statements (``vt``, ``vn``, ``g``, ``usemtl``, ``l``, ...)
-are not geometry of the surface and are skipped.
+are the ``f`` lines (and ``fo``, their obsolete spelling), whose corners may be ``v``,
+``v/vt``, ``v//vn`` or ``v/vt/vn`` and negative (relative: ``-1`` is the latest vertex
+defined above the face). Polygons are fan-triangulated. Other statements (``vt``, ``vn``,
+``g``, ``usemtl``, ``l``, ...) are not geometry of the surface and are skipped.
 
 OBJ declares no counts, so a file cut at a line end reads as a smaller mesh (validation
 then reports what is missing); a file cut inside its last number is refused.
@@ -22,8 +22,9 @@ from ._polygons import check_text_end, fan_triangulate, line_number, parse_numbe
 
 __all__ = ["read_obj"]
 
-# a "v" or "f" statement (not vt, vn, fo, ...) and the rest of its line
-_STATEMENT = re.compile(rb"^[ \t]*(v|f)[ \t]+([^\n]*)", re.MULTILINE)
+# a "v" or "f" statement (or "fo", the obsolete face keyword; not vt, vn, ...) and the rest
+# of its line
+_STATEMENT = re.compile(rb"^[ \t]*(v|fo|f)[ \t]+([^\n]*)", re.MULTILINE)
 _CORNER_SUFFIX = re.compile(rb"/\S*")
 
 
