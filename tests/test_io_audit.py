@@ -306,3 +306,21 @@ def test_obj_fo_lines_are_faces(tmp_path):
     text = _replace_once(_TETRA_TEXT["obj"], "f 1 2 4\n", "fo 1 2 4\n")
     mesh = load_mesh(_write(tmp_path, "fo.obj", text))
     np.testing.assert_array_equal(mesh.faces, TETRA_FACES)
+
+
+# ------------------------------------------------------------------------------------
+# 3. a PLY face element of 0 faces
+# ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("binary", [False, True])
+def test_ply_zero_faces_is_no_surface(tmp_path, binary):
+    """IndexError 'tuple index out of range' before; OFF says the same for 0 faces."""
+    fmt = "binary_little_endian" if binary else "ascii"
+    header = (f"ply\nformat {fmt} 1.0\n" + _PLY_VERTEX.format(n=4) + _PLY_FACE.format(n=0)
+              + "end_header\n").encode()
+    body = TETRA_VERTICES.astype("<f4").tobytes() if binary else _TETRA_BODY[:24].encode()
+    path = _write(tmp_path, "z.ply", header + body)
+    with pytest.raises(ValueError, match=r"^(.*/)?z\.ply: the PLY header declares 0 faces: the "
+                                         r"file holds no surface"):
+        load_mesh(path)

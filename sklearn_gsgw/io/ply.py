@@ -320,6 +320,9 @@ def read_ply(data: bytes, name: str):
             declared = {p[0]: p[2] for p in element.properties}
             if key is None or declared[key] is None:
                 raise ValueError(f"{name}: PLY face element has no vertex_indices list")
+            if element.count == 0:
+                raise ValueError(f"{name}: the PLY header declares 0 faces: the file holds no "
+                                 "surface")
             faces = _faces(columns[key], name)
     if vertices is None or faces is None:
         raise ValueError(f"{name}: PLY file has no vertex or no face element")
