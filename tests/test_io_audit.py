@@ -9,6 +9,7 @@ Every file is written here, under pytest's ``tmp_path``.
 from __future__ import annotations
 
 import struct
+import tracemalloc
 import zlib
 
 import numpy as np
@@ -323,4 +324,80 @@ def test_ply_zero_faces_is_no_surface(tmp_path, binary):
     path = _write(tmp_path, "z.ply", header + body)
     with pytest.raises(ValueError, match=r"^(.*/)?z\.ply: the PLY header declares 0 faces: the "
                                          r"file holds no surface"):
+        load_mesh(path)
+
+
+# ------------------------------------------------------------------------------------
+# 8. binary PLY with lists of mixed lengths: correct, and memory a small multiple of the file
+# ------------------------------------------------------------------------------------
+
+
+def _mixed_ply(fmt, vertices, polygons, colour=False):
+    """PLY with a list per face; ``colour``: a scalar after the list, and a float before."""
+    order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(fmt)
+    face_props = "property list uchar int vertex_indices\n"
+    if colour:
+        face_props = "property float quality\n" + face_props + "property uchar red\n"
+    header = ("ply\nformat " + fmt + " 1.0\n" + _PLY_VERTEX.format(n=len(vertices))
+              + f"element face {len(polygons)}\n" + face_props + "end_header\n").encode()
+    if order is None:
+        rows = [" ".join(f"{c:.17g}" for c in v) for v in vertices]
+        rows += [(f"{i / 8} " if colour else "") + " ".join(map(str, [len(p), *p]))
+                 + (f" {i % 256}" if colour else "") for i, p in enumerate(polygons)]
+        return header + ("\n".join(rows) + "\n").encode()
+    body = [np.asarray(vertices, order + "f4").tobytes()]
+    for i, p in enumerate(polygons):
+        if colour:
+            body.append(struct.pack(order + "f", i / 8))
+        body.append(struct.pack(f"{order}B{len(p)}i", len(p), *p))
+        if colour:
+            body.append(struct.pack("B", i % 256))
+    return header + b"".join(body)
+
+
+def _random_polygons(n_vertices, n_faces, seed=0):
+    rng = np.random.default_rng(seed)
+    sizes = rng.choice([3, 4, 5], n_faces, p=[0.5, 0.4, 0.1])
+    return [rng.integers(0, n_vertices, size).tolist() for size in sizes]
+
+
+@pytest.mark.parametrize("colour", [False, True], ids=["list only", "scalars around"])
+@pytest.mark.parametrize("fmt", ["binary_little_endian", "binary_big_endian"])
+def test_ply_binary_mixed_lists_read_like_ascii(tmp_path, fmt, colour):
+    vertices = np.random.default_rng(1).random((500, 3)).astype(np.float32)
+    polygons = _random_polygons(len(vertices), 3000)
+    ascii_mesh = load_mesh(_write(tmp_path, "a.ply", _mixed_ply("ascii", vertices, polygons,
+                                                                colour)))
+    binary_mesh = load_mesh(_write(tmp_path, "b.ply", _mixed_ply(fmt, vertices, polygons,
+                                                                 colour)))
+    np.testing.assert_array_equal(binary_mesh.vertices, ascii_mesh.vertices)
+    np.testing.assert_array_equal(binary_mesh.faces, ascii_mesh.faces)
+    first = polygons[0]
+    expected = [[first[0], first[j + 1], first[j + 2]] for j in range(len(first) - 2)]
+    assert binary_mesh.faces[:len(expected)].tolist() == expected
+    assert len(binary_mesh.faces) == sum(len(p) - 2 for p in polygons)
+
+
+def test_ply_binary_mixed_lists_memory_is_a_small_multiple_of_the_file(tmp_path):
+    """One numpy array per face before: about 300 times the file's size."""
+    vertices = np.random.default_rng(2).random((200, 3)).astype(np.float32)
+    path = _write(tmp_path, "m.ply", _mixed_ply("binary_little_endian", vertices,
+                                                _random_polygons(len(vertices), 5000)))
+    tracemalloc.start()
+    try:
+        load_mesh(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 20 * path.stat().st_size, (peak, path.stat().st_size)
+
+
+@pytest.mark.parametrize("cut", [1, 7, 30])
+def test_ply_binary_mixed_lists_truncated(tmp_path, cut):
+    vertices = np.random.default_rng(3).random((50, 3)).astype(np.float32)
+    data = _mixed_ply("binary_little_endian", vertices, _random_polygons(len(vertices), 100),
+                      colour=True)
+    path = _write(tmp_path, "t.ply", data[:-cut])
+    with pytest.raises(ValueError, match=r"^(.*/)?t\.ply: PLY data is truncated in element "
+                                         r"'face' \(100 declared\)"):
         load_mesh(path)

@@ -6,7 +6,9 @@ aborts the Python process on some truncated files. Vertices are the ``x, y, z``
 properties of the ``vertex`` element; faces are the ``vertex_indices`` (or
 ``vertex_index``) list of the ``face`` element, fan-triangulated. Other elements and
 properties are skipped. Element blocks with a constant list length (the usual
-all-triangle mesh) are decoded by numpy in one step.
+all-triangle mesh) are decoded by numpy in one step; for lists of varying lengths, one
+pass over the items records only the lengths (each item starts where the previous one
+ends), then numpy gathers every property at once.
 
 Declared element counts are compared with the data: before anything is allocated, an
 element must fit in what is left of the file (each item takes at least its scalars and
@@ -18,6 +20,9 @@ refused as truncated.
 from __future__ import annotations
 
 import re
+import struct
+from array import array
+from typing import NamedTuple
 
 import numpy as np
 
@@ -103,19 +108,69 @@ def _check_unique(elements, name: str) -> None:
                              f"'{twice}' twice")
 
 
+class _Lists(NamedTuple):
+    """A list property of varying lengths: item i is ``values[offsets[i]:offsets[i + 1]]``."""
+
+    values: np.ndarray
+    offsets: np.ndarray
+
+
 class _Body:
     """Item-by-item reading, for elements whose list lengths vary (the start of each item
-    depends on the previous one); subclasses read one scalar or one list at a time."""
+    depends on the previous one). One pass over the items records only the list lengths;
+    then each property is gathered from the element's data at once, so memory stays a
+    small multiple of the data. Subclasses give the size of a value in their units (1 for
+    ascii values, the byte size for binary), a reader of list counts and the data."""
 
     def _read_items(self, element: _Element) -> dict:
-        columns = {p[0]: [] for p in element.properties}
+        plan = [(self._size(dtype), None, 0) if count_type is None else
+                (self._size(count_type), self._counter(count_type), self._size(dtype))
+                for _, dtype, count_type in element.properties]
+        lengths, pos, end = array("q"), self.pos, self._end()
         for _ in range(element.count):
-            for prop, dtype, count_type in element.properties:
-                if count_type is None:
-                    columns[prop].append(self._scalar(dtype, element))
-                else:
-                    columns[prop].append(self._list(dtype, count_type, element))
-        return {k: _column(v) for k, v in columns.items()}
+            for size, count, value_size in plan:
+                if count is not None:
+                    if pos + size > end:
+                        raise _truncated(self.name, element)
+                    k = count(pos)
+                    lengths.append(k)
+                    pos += k * value_size
+                pos += size
+        if pos > end:
+            raise _truncated(self.name, element)
+        columns = self._gather(element, np.frombuffer(lengths, np.int64), pos)
+        self.pos = pos
+        return columns
+
+    def _gather(self, element: _Element, lengths: np.ndarray, stop: int) -> dict:
+        """Label each unit of the element's data with its property (the counts of the lists
+        with one more label), then take each property's units in order."""
+        props, n = element.properties, element.count
+        lengths = lengths.reshape(n, sum(p[2] is not None for p in props))
+        labels, sizes, j = [], [], 0  # per item: label and size in units of each segment
+        for i, (_, dtype, count_type) in enumerate(props):
+            if count_type is None:
+                labels.append(i)
+                sizes.append(self._size(dtype))
+            else:
+                labels += [len(props), i]
+                sizes += [self._size(count_type), (j, self._size(dtype))]
+                j += 1
+        segments = np.empty((n, len(sizes)), dtype=np.int64)
+        for column, size in enumerate(sizes):
+            segments[:, column] = size if isinstance(size, int) else lengths[:, size[0]] * size[1]
+        labels = np.array(labels, dtype=np.min_scalar_type(len(props)))
+        unit_labels = np.repeat(np.tile(labels, n), segments.ravel())
+        del segments
+        data, columns, j = self._units(stop), {}, 0
+        for i, (prop, dtype, count_type) in enumerate(props):
+            values = self._values(data[unit_labels == i], dtype)
+            if count_type is None:
+                columns[prop] = values
+            else:
+                columns[prop] = _Lists(values, np.concatenate([[0], np.cumsum(lengths[:, j])]))
+                j += 1
+        return columns
 
 
 class _AsciiBody(_Body):
@@ -147,11 +202,21 @@ class _AsciiBody(_Body):
                 return {element.properties[0][0]: table}
         return self._read_items(element)
 
-    def _scalar(self, dtype, element: _Element):
-        return self._take(1, element)[0]
+    def _size(self, dtype) -> int:
+        return 1
 
-    def _list(self, dtype, count_type, element: _Element) -> np.ndarray:
-        return self._take(int(self._peek()) + 1, element)[1:]
+    def _end(self) -> int:
+        return len(self.values)
+
+    def _counter(self, count_type):
+        values, name = self.values, self.name
+        return lambda pos: _list_length(values[pos], name)
+
+    def _units(self, stop: int) -> np.ndarray:
+        return self.values[self.pos:stop]
+
+    def _values(self, units: np.ndarray, dtype) -> np.ndarray:
+        return units
 
     def _peek(self) -> int:
         if self.pos >= len(self.values):
@@ -197,6 +262,25 @@ class _BinaryBody(_Body):
                     return block
         return self._read_items(element)
 
+    def _size(self, dtype: np.dtype) -> int:
+        return dtype.itemsize
+
+    def _end(self) -> int:
+        return len(self.data)
+
+    def _counter(self, count_type: np.dtype):
+        unpack, data, name = struct.Struct(self.order + count_type.char).unpack_from, \
+            self.data, self.name
+        if count_type.kind == "u":
+            return lambda pos: unpack(data, pos)[0]
+        return lambda pos: _list_length(unpack(data, pos)[0], name)
+
+    def _units(self, stop: int) -> np.ndarray:
+        return np.frombuffer(self.data, np.uint8, stop - self.pos, self.pos)
+
+    def _values(self, units: np.ndarray, dtype: np.dtype) -> np.ndarray:
+        return np.frombuffer(units, self._dtype(dtype)).astype(dtype.newbyteorder("="))
+
     def _first_list_counts(self, element: _Element):
         """List lengths of the first item, assuming they hold for every item."""
         pos, counts = self.pos, {}
@@ -235,31 +319,19 @@ class _BinaryBody(_Body):
         self.pos += nbytes
         return {p[0]: table[p[0]].astype(p[1].newbyteorder("=")) for p in element.properties}
 
-    def _scalar(self, dtype: np.dtype, element: _Element):
-        return self._take(dtype, 1, element)[0]
-
-    def _list(self, dtype: np.dtype, count_type: np.dtype, element: _Element) -> np.ndarray:
-        k = _list_length(self._take(count_type, 1, element)[0], self.name)
-        return self._take(dtype, k, element)
-
-    def _take(self, dtype: np.dtype, n: int, element: _Element) -> np.ndarray:
-        nbytes = dtype.itemsize * n
-        if self.pos + nbytes > len(self.data):
-            raise ValueError(
-                f"{self.name}: PLY data is truncated in element '{element.name}' "
-                f"({element.count} declared)"
-            )
-        values = np.frombuffer(self.data, self._dtype(dtype), n, self.pos)
-        self.pos += nbytes
-        return values
 
 
 def _list_length(value, name: str) -> int:
     """A list's length: a non-negative whole number (ascii values are parsed as floats)."""
-    if not (np.isfinite(value) and value >= 0 and value == np.floor(value)):
-        raise ValueError(f"{name}: PLY list length {value.item()!r} is not a non-negative "
+    try:
+        k = int(value)
+    except (ValueError, OverflowError):  # NaN, infinity
+        k = -1
+    if k < 0 or k != value:
+        shown = value.item() if isinstance(value, np.generic) else value
+        raise ValueError(f"{name}: PLY list length {shown!r} is not a non-negative "
                          "integer (corrupt file?)")
-    return int(value)
+    return k
 
 
 def _truncated(name: str, element: _Element) -> ValueError:
@@ -268,20 +340,10 @@ def _truncated(name: str, element: _Element) -> ValueError:
     )
 
 
-def _column(values):
-    """A scalar property as an array; a list property as a list of per-item arrays."""
-    if values and isinstance(values[0], np.ndarray):
-        return values
-    return np.asarray(values)
-
-
 def _faces(lists, name: str) -> np.ndarray:
-    """Triangulate a list property: a (n, k) array (constant length) or n arrays."""
-    if not isinstance(lists, np.ndarray):
-        sizes = np.array([len(item) for item in lists], dtype=np.int64)
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
-        flat = np.concatenate(lists) if len(lists) else np.zeros(0, dtype=np.int64)
-        return fan_triangulate(_integers(flat, name), offsets, name)
+    """Triangulate a list property: a (n, k) array (constant length) or :class:`_Lists`."""
+    if isinstance(lists, _Lists):
+        return fan_triangulate(_integers(lists.values, name), lists.offsets, name)
     offsets = np.arange(len(lists) + 1, dtype=np.int64) * lists.shape[1]
     return fan_triangulate(_integers(lists, name).ravel(), offsets, name)
 
