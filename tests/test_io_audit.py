@@ -328,6 +328,27 @@ def test_ply_zero_faces_is_no_surface(tmp_path, binary):
 
 
 # ------------------------------------------------------------------------------------
+# 4. a binary PLY whose first list declares a huge length
+# ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("count_type,length", [("uint", 2**31), ("uint", 2**32 - 1),
+                                               ("int", 2**30), ("ushort", 2**16 - 1)])
+def test_ply_huge_first_list_length_is_truncated_data(tmp_path, count_type, length):
+    """numpy's bare 'invalid shape in fixed-type tuple' (or 'dtype size in bytes must fit
+    into a C int') before: the record was built before its size was compared with the data."""
+    code = {"uint": "I", "int": "i", "ushort": "H"}[count_type]
+    header = ("ply\nformat binary_little_endian 1.0\n" + _PLY_VERTEX.format(n=3)
+              + f"element face 2\nproperty list {count_type} int vertex_indices\nend_header\n")
+    body = (np.zeros(9, "<f4").tobytes() + struct.pack(f"<{code}3i", length, 0, 1, 2)
+            + struct.pack(f"<{code}3i", 3, 0, 1, 2))
+    path = _write(tmp_path, "h.ply", header.encode() + body)
+    with pytest.raises(ValueError, match=r"^(.*/)?h\.ply: PLY data is truncated in element "
+                                         r"'face' \(2 declared\)"):
+        load_mesh(path)
+
+
+# ------------------------------------------------------------------------------------
 # 8. binary PLY with lists of mixed lengths: correct, and memory a small multiple of the file
 # ------------------------------------------------------------------------------------
 

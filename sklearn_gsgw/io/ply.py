@@ -282,7 +282,8 @@ class _BinaryBody(_Body):
         return np.frombuffer(units, self._dtype(dtype)).astype(dtype.newbyteorder("="))
 
     def _first_list_counts(self, element: _Element):
-        """List lengths of the first item, assuming they hold for every item."""
+        """List lengths of the first item, assuming they hold for every item; None when the
+        first item does not fit in the file (or in a numpy record)."""
         pos, counts = self.pos, {}
         for prop, dtype, count_type in element.properties:
             if count_type is None:
@@ -294,6 +295,8 @@ class _BinaryBody(_Body):
                              self.name)
             counts[prop] = k
             pos += count_type.itemsize + k * dtype.itemsize
+        if pos > len(self.data) or pos - self.pos > np.iinfo(np.int32).max:
+            return None  # the item loop says where the data is truncated
         return counts
 
     def _structured(self, element: _Element, counts, check: bool = False):
