@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field, replace
 from functools import partial
-from numbers import Integral
+from numbers import Integral, Real
 
 import igl
 import numpy as np
@@ -391,11 +391,11 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
         With ``laplacian="intrinsic_delaunay"``, if a triangle has an angle below
         ``MIN_INTRINSIC_DELAUNAY_ANGLE`` degrees (the message names the mesh, the
         triangle and its angle); if the vertex areas cannot be represented in float64
-        (coordinates beyond about ``1e+-150``).
+        (coordinates beyond about ``1e+-153``).
 
     Notes
     -----
-    libigl works on the coordinates divided by ``u``, the power of two nearest below
+    libigl works on the coordinates divided by ``u``, the power of two at or below
     their largest magnitude; the cotangent weights do not depend on the scale and the
     areas are multiplied back by ``u^2``. Division by a power of two is exact, so for
     coordinates of ordinary size the operators are bit for bit libigl's on the input,
@@ -434,12 +434,12 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
 
 
 def _coordinate_unit(vertices) -> float:
-    """``2^e`` with ``2^(e-1) <= max |vertices| < 2^e``; 1.0 for non-finite or zero
+    """``2^e`` with ``2^e <= max |vertices| < 2^(e+1)``; 1.0 for non-finite or zero
     coordinates (the checks report those)."""
     largest = float(np.max(np.abs(vertices))) if vertices.size else 0.0
     if not 0.0 < largest < np.inf:
         return 1.0
-    return float(np.ldexp(1.0, int(np.frexp(largest)[1])))
+    return float(np.ldexp(1.0, int(np.frexp(largest)[1]) - 1))
 
 
 def _smallest_angle(vertices, faces) -> tuple[float, int]:
@@ -690,15 +690,16 @@ def check_shape_list(X, *, who: str, what: str) -> list:
 
 
 def _is_vertex_array(item) -> bool:
-    """Whether ``item`` reads as an (m, 3) numeric array: the vertices of a bare
-    ``(vertices, faces)`` pair, which no mesh, path or spectrum does."""
-    if isinstance(item, (str, bytes, dict, os.PathLike)) or hasattr(item, "vertices"):
+    """Whether ``item`` is an (m, 3) numeric array, or a list of rows of 3 numbers: the
+    vertices of a bare ``(vertices, faces)`` pair, which no mesh, path or spectrum is.
+    Only the first row of a list is looked at (nothing is converted)."""
+    if isinstance(item, np.ndarray):
+        return item.ndim == 2 and item.shape[1] == 3 and item.dtype.kind in "biuf"
+    if not isinstance(item, (list, tuple)) or not item:
         return False
-    try:
-        array = np.asarray(item)
-    except (ValueError, TypeError):  # ragged: e.g. a (vertices, faces) pair itself
-        return False
-    return array.ndim == 2 and array.shape[1] == 3 and array.dtype.kind in "biuf"
+    row = item[0]
+    return (isinstance(row, (list, tuple, np.ndarray)) and len(row) == 3
+            and all(isinstance(x, Real) and not isinstance(x, bool) for x in row))
 
 
 class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
@@ -870,7 +871,8 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
 
         Returns
         -------
-        spectra : list of Spectrum, length len(X)
+        spectra : list of Spectrum
+            One per mesh, in input order.
         """
         items = self._meshes(X)
         return self.fit(items).transform(items)

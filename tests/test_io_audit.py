@@ -195,7 +195,7 @@ def test_ply_binary_repeated_property_is_refused(tmp_path):
 # ------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("solid", ["facet model", "FACET", "outer facet normal"])
+@pytest.mark.parametrize("solid", ["facet model", "FACET", "outer facet"])
 def test_stl_solid_name_may_hold_the_word_facet(tmp_path, solid):
     """It was refused as 'line 1: malformed facet'."""
     text = _TETRA_TEXT["stl"].replace("solid t\n", f"solid {solid}\n").replace(
@@ -422,3 +422,48 @@ def test_ply_binary_mixed_lists_truncated(tmp_path, cut):
     with pytest.raises(ValueError, match=r"^(.*/)?t\.ply: PLY data is truncated in element "
                                          r"'face' \(100 declared\)"):
         load_mesh(path)
+
+
+def test_ply_ascii_huge_list_length_is_truncated_data(tmp_path):
+    """A length of 1e20 overflowed the int64 list of lengths ('needs more memory')."""
+    text = ("ply\nformat ascii 1.0\n" + _PLY_VERTEX.format(n=3) + _PLY_FACE.format(n=2)
+            + "end_header\n0 0 0\n1 0 0\n0 1 0\n1e20 0 1 2\n3 0 1 2\n")
+    with pytest.raises(ValueError, match=r"^(.*/)?h\.ply: PLY data is truncated in element "
+                                         r"'face' \(2 declared\)"):
+        load_mesh(_write(tmp_path, "h.ply", text))
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
+def test_ply_two_list_properties_of_mixed_lengths(tmp_path, fmt):
+    """Texture coordinates (a float list of 2 per corner) between the indices and a scalar."""
+    rng = np.random.default_rng(4)
+    vertices = rng.random((40, 3)).astype(np.float32)
+    polygons = _random_polygons(len(vertices), 60, seed=5)
+    order = {"binary_little_endian": "<", "binary_big_endian": ">"}.get(fmt)
+    header = ("ply\nformat " + fmt + " 1.0\n" + _PLY_VERTEX.format(n=len(vertices))
+              + f"element face {len(polygons)}\nproperty list uchar int vertex_indices\n"
+              "property list ushort float texcoord\nproperty uchar red\nend_header\n").encode()
+    if order is None:
+        rows = [" ".join(f"{float(c):.17g}" for c in v) for v in vertices]
+        rows += [" ".join(map(str, [len(p), *p, 2 * len(p), *([0.5] * 2 * len(p)), i % 256]))
+                 for i, p in enumerate(polygons)]
+        data = header + ("\n".join(rows) + "\n").encode()
+    else:
+        body = [np.asarray(vertices, order + "f4").tobytes()]
+        for i, p in enumerate(polygons):
+            body.append(struct.pack(f"{order}B{len(p)}iH{2 * len(p)}fB", len(p), *p,
+                                    2 * len(p), *([0.5] * 2 * len(p)), i % 256))
+        data = header + b"".join(body)
+    mesh = load_mesh(_write(tmp_path, "t.ply", data))
+    expected = [[p[0], p[j + 1], p[j + 2]] for p in polygons for j in range(len(p) - 2)]
+    assert mesh.faces.tolist() == expected
+    np.testing.assert_array_equal(mesh.vertices, vertices)
+
+
+@pytest.mark.parametrize("newline", ["\r", "one line"], ids=["CR only", "one line"])
+def test_stl_solid_name_blanking_stops_at_the_line_or_the_first_facet(tmp_path, newline):
+    """Blanking the name up to a \\n wiped out these two valid files."""
+    text = _TETRA_TEXT["stl"].replace("solid t\n", "solid facet t\n")
+    text = text.replace("\n", "\r" if newline == "\r" else " ")
+    mesh = load_mesh(_write(tmp_path, "s.stl", text))
+    assert len(mesh.vertices) == 4 and len(mesh.faces) == 4

@@ -426,7 +426,7 @@ def test_errors_for_files_quote_the_path_as_given(tmp_path):
     with pytest.warns(MeshRepairWarning, match="^two.off: the mesh was repaired"):
         repaired = LBOSpectrum(n_eigs=4, on_invalid="repair").fit_transform([two])[0]
     assert repaired.name == "two.off" and repaired.mesh.name == str(two)
-    with pytest.raises(ValueError, match=r"^'.*bone\\x00.off': not a usable path \(embedded null"):
+    with pytest.raises(ValueError, match=r"^/.*bone\\0.off: not a usable path \(embedded null"):
         LBOSpectrum(n_eigs=4).fit_transform([sphere, str(tmp_path / "bone\0.off")])
 
 

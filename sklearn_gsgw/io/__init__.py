@@ -119,7 +119,8 @@ def _check_path(path: Path, where: str) -> None:
     try:
         mode = os.stat(path).st_mode
     except ValueError as exc:  # e.g. an embedded NUL byte
-        raise ValueError(f"{where!r}: not a usable path ({exc})") from None
+        shown = where.replace("\0", "\\0")
+        raise ValueError(f"{shown}: not a usable path ({exc})") from None
     except FileNotFoundError:
         if os.path.islink(path):
             raise MeshFileNotFoundError(

@@ -43,7 +43,7 @@ def as_integers(values, name: str, what: str) -> np.ndarray:
         if np.any(bad):
             raise ValueError(f"{name}: {what} must be integers, got {values[bad][0].item()!r} "
                              "(corrupt file?)")
-    return values.astype(np.int64)
+    return values.astype(np.int64, copy=False)
 
 
 def strip_bom(data: bytes) -> bytes:

@@ -68,11 +68,11 @@ def _faces(rows, vertex_rows_before: np.ndarray, data: bytes, name: str) -> np.n
             f"corners, got {sizes[first]} ({len(short)} such face"
             f"{'s' if len(short) > 1 else ''} in the file)"
         )
-    tokens = b" ".join(texts).split()
+    corner_text = b" ".join(texts)
     try:
-        if b"_" in b"".join(tokens):  # int() reads 1_0 as 10
+        if b"_" in corner_text:  # int() reads 1_0 as 10
             raise ValueError
-        corners = np.array(tokens, dtype=np.int64)
+        corners = np.array(corner_text.split(), dtype=np.int64)
     except (ValueError, OverflowError):
         bad = next(i for i, text in enumerate(texts) if not _all_integers(text))
         raise ValueError(

@@ -133,6 +133,8 @@ class _Body:
                     if pos + size > end:
                         raise _truncated(self.name, element)
                     k = count(pos)
+                    if pos + size + k * value_size > end:  # also keeps k within int64
+                        raise _truncated(self.name, element)
                     lengths.append(k)
                     pos += k * value_size
                 pos += size
@@ -321,7 +323,6 @@ class _BinaryBody(_Body):
             return None
         self.pos += nbytes
         return {p[0]: table[p[0]].astype(p[1].newbyteorder("=")) for p in element.properties}
-
 
 
 def _list_length(value, name: str) -> int:

@@ -36,8 +36,11 @@ _FACET = re.compile(
     re.IGNORECASE,
 )
 _FACET_START = re.compile(rb"\bfacet\b", re.IGNORECASE)
-# the solid's name, free text that may hold the word "facet", runs to the end of its line
-_NAME_LINE = re.compile(rb"^[ \t]*(?:end)?solid\b[^\n]*", re.IGNORECASE | re.MULTILINE)
+# the solid's names, free text that may hold the word "facet": after "solid" at the start
+# of a line (\n or \r) up to its end or the first "facet normal" (a file written on one
+# line), and after "endsolid" up to the end of its line
+_NAME_LINE = re.compile(rb"(?:^|(?<=\r))[ \t]*solid\b(?:(?!\bfacet\s+normal\b)[^\r\n])*"
+                        rb"|\bendsolid\b[^\r\n]*", re.IGNORECASE | re.MULTILINE)
 
 
 def _binary_count(data: bytes):
