@@ -15,6 +15,7 @@ import os
 from dataclasses import dataclass, field, replace
 from functools import partial
 from numbers import Integral, Real
+from pathlib import Path
 
 import igl
 import numpy as np
@@ -576,20 +577,22 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
     ``repair_report`` what ``on_invalid="repair"`` changed (None when nothing changed)
     and ``name`` the item's name.
     """
-    from .io import as_mesh
+    from .io import as_mesh, load_mesh
     from .mesh import check_mesh
 
     index, item = indexed_item
     name = label = f"X[{index}]"
     size = ""
     try:
-        mesh = as_mesh(item, name=name)
-        name = label = shape_name(mesh, index)
         if isinstance(item, (str, os.PathLike)):
             # checked and solved under the path as given, so that the messages tell
             # subjA/capitate.vtk from subjB/capitate.vtk; the spectrum keeps the file's name
             label = os.fspath(item)
-            mesh = replace(mesh, name=label)
+            mesh = load_mesh(item, name=label)
+            name = Path(label).name
+        else:
+            mesh = as_mesh(item, name=name)
+            name = label = shape_name(mesh, index)
         size = f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
         mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
         report = report if report.changed else None

@@ -283,6 +283,7 @@ def test_generated_sphere_round_trips(tmp_path, fmt, sphere642):
     write(path, sphere642.vertices, sphere642.faces)
     read = load_mesh(path)
     assert read.name == path.name
+    assert load_mesh(path, name="subject 7").name == "subject 7"
     if fmt == "stl_binary_trimesh":  # float32 corners
         vertices = sphere642.vertices.astype(np.float32).astype(np.float64)
         assert_same_mesh(read, vertices, sphere642.faces, exact=True, same_order=False)

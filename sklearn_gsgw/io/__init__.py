@@ -59,7 +59,7 @@ _READERS = {
 SUPPORTED_FORMATS = tuple(_READERS)
 
 
-def load_mesh(path) -> TriMesh:
+def load_mesh(path, *, name: str | None = None) -> TriMesh:
     """Read a triangle mesh file.
 
     Parameters
@@ -67,12 +67,14 @@ def load_mesh(path) -> TriMesh:
     path : str or os.PathLike
         A ``.stl``, ``.obj``, ``.off``, ``.ply``, ``.vtk`` (legacy POLYDATA),
         ``.vtp`` or ``.iv`` file; the extension (case-insensitive) picks the reader.
+    name : str, optional
+        The mesh's name; by default the file's base name.
 
     Returns
     -------
     TriMesh
         float64 vertices (m, 3), int64 faces (n, 3) (polygons fan-triangulated,
-        triangle strips converted), named after the file's base name. The mesh is
+        triangle strips converted), named ``name`` or after the file's base name. The mesh is
         returned as read: run :func:`sklearn_gsgw.mesh.check_mesh` to validate it.
 
     Raises
@@ -105,7 +107,7 @@ def load_mesh(path) -> TriMesh:
     try:
         with np.errstate(invalid="ignore"):  # a signaling NaN in a file; validation reports it
             vertices, faces = _READERS[suffix](data, where)
-            return TriMesh(vertices, faces, path.name)
+            return TriMesh(vertices, faces, path.name if name is None else name)
     except (MemoryError, OverflowError) as exc:
         raise ValueError(
             f"{where}: reading the file ({len(data)} bytes) needs more memory than is "
