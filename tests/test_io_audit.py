@@ -54,15 +54,15 @@ def _vtk51(offsets, connectivity, offsets_type="double", connectivity_type="doub
     "content,problem",
     [
         (_vtp("0 1 2 0 2.9 1.5", "3 6", connectivity_type="Float32"),
-         "Polys connectivity must be integers, got 2.9"),
+         "Polys connectivity must be integers below 2\\^63, got 2.9"),
         (_vtp("0 1 2 0 2 1", "3.7 6", offsets_type="Float64"),
-         "Polys offsets must be integers, got 3.7"),
+         "Polys offsets must be integers below 2\\^63, got 3.7"),
         (_vtp("0 1 2 0 2 1", "3 nan", offsets_type="Float64"),
-         "Polys offsets must be integers, got nan"),
+         "Polys offsets must be integers below 2\\^63, got nan"),
         (_vtp("0 1 2 0 2 1", "3 inf", offsets_type="Float64"),
-         "Polys offsets must be integers, got inf"),
+         "Polys offsets must be integers below 2\\^63, got inf"),
         (_vtp("0 1 2 0 2 1", "3 1e300", offsets_type="Float64"),
-         "Polys offsets must be integers, got 1e\\+300"),
+         "Polys offsets must be integers below 2\\^63, got 1e\\+300"),
     ],
     ids=["connectivity 2.9", "offsets 3.7", "offsets nan", "offsets inf", "offsets 1e300"],
 )
@@ -80,9 +80,10 @@ def test_vtp_float_indices_that_are_whole_numbers_are_read(tmp_path):
 @pytest.mark.parametrize(
     "offsets,connectivity,problem",
     [
-        ("0 3 6", "0 1 2 0 2.9 1.5", "POLYGONS CONNECTIVITY must be integers, got 2.9"),
-        ("0 3.5 6", "0 1 2 0 2 1", "POLYGONS OFFSETS must be integers, got 3.5"),
-        ("0 3 nan", "0 1 2 0 2 1", "POLYGONS OFFSETS must be integers, got nan"),
+        ("0 3 6", "0 1 2 0 2.9 1.5",
+         "POLYGONS CONNECTIVITY must be integers below 2\\^63, got 2.9"),
+        ("0 3.5 6", "0 1 2 0 2 1", "POLYGONS OFFSETS must be integers below 2\\^63, got 3.5"),
+        ("0 3 nan", "0 1 2 0 2 1", "POLYGONS OFFSETS must be integers below 2\\^63, got nan"),
     ],
     ids=["connectivity 2.9", "offsets 3.5", "offsets nan"],
 )
@@ -467,3 +468,17 @@ def test_stl_solid_name_blanking_stops_at_the_line_or_the_first_facet(tmp_path, 
     text = text.replace("\n", "\r" if newline == "\r" else " ")
     mesh = load_mesh(_write(tmp_path, "s.stl", text))
     assert len(mesh.vertices) == 4 and len(mesh.faces) == 4
+
+
+def test_vtp_binary_uint64_indices_beyond_int64_are_refused(tmp_path):
+    """2^64 - 1 wrapped to the index -1, which validation reported without the file."""
+    import base64
+
+    raw = np.array([0, 1, 2, 0, 2, 2**64 - 1], dtype="<u8").tobytes()
+    encoded = base64.b64encode(struct.pack("<I", len(raw)) + raw).decode()
+    content = _vtp("0 1 2 0 2 1", "3 6").replace(
+        '<DataArray type="Int64" Name="connectivity" format="ascii">0 1 2 0 2 1',
+        f'<DataArray type="UInt64" Name="connectivity" format="binary">{encoded}')
+    with pytest.raises(ValueError, match=r"^(.*/)?u\.vtp: Polys connectivity must be integers "
+                                         r"below 2\^63, got 18446744073709551615"):
+        load_mesh(_write(tmp_path, "u.vtp", content))

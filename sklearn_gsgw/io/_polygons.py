@@ -36,13 +36,18 @@ def parse_int(token) -> int:
 
 def as_integers(values, name: str, what: str) -> np.ndarray:
     """Index values as int64. Float values (ascii PLY, float-typed VTK arrays) must be
-    finite whole numbers that int64 holds; anything else is refused, never truncated."""
+    finite whole numbers, and every value one that int64 holds (a UInt64 of 2^63 or more
+    would wrap to a negative index); anything else is refused, never truncated."""
     values = np.asarray(values)
     if values.dtype.kind == "f":
         bad = ~(np.isfinite(values) & (values == np.round(values)) & (np.abs(values) < 2.0**63))
-        if np.any(bad):
-            raise ValueError(f"{name}: {what} must be integers, got {values[bad][0].item()!r} "
-                             "(corrupt file?)")
+    elif values.dtype.kind == "u" and values.dtype.itemsize == 8:
+        bad = values > np.iinfo(np.int64).max
+    else:
+        bad = None
+    if bad is not None and np.any(bad):
+        raise ValueError(f"{name}: {what} must be integers below 2^63, got "
+                         f"{values[bad][0].item()!r} (corrupt file?)")
     return values.astype(np.int64, copy=False)
 
 
