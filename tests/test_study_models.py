@@ -119,3 +119,69 @@ def test_a_categorical_covariate_counts_its_encoded_columns_in_the_pca_cap(table
     gps = result.results.query("descriptor == 'gps'")
     assert (gps["n_components"] == 5).all() and gps["manova_p"].notna().all()
     assert gps["note"].str.contains("capped at 5").all()
+
+
+# ----------------------------------------------- labels and cohorts as spreadsheets give them
+
+
+@pytest.mark.parametrize("relabel", [{"90002": "F "}, {"90002": "f"}, {"90003": " M"}])
+def test_labels_differing_only_in_case_or_blanks_are_refused(table, relabel):
+    """'F ' was a third group, silently: 3-group MANOVA and an 'F vs F ' comparison."""
+    sex = table["subject"].map(relabel).fillna(table["sex"])
+    with pytest.raises(ValueError, match=r"group column 'sex' has labels that differ only in "
+                                         r"case or surrounding blanks \('.*' / '.*'\)"):
+        run_study(table.assign(sex=sex), "sex", **FAST)
+
+
+def test_group_labels_mixing_numbers_and_text_are_refused(table):
+    """A numpy TypeError ('<' between str and int) came from deep inside before."""
+    arm = table["subject"].map(lambda s: 1 if int(s) % 2 else 2).astype(object)
+    arm[arm.index[-1]] = "2"  # a text cell, as pandas.read_excel gives
+    with pytest.raises(ValueError, match=r"group column 'arm' mixes numbers and text \(.*'2'"):
+        run_study(table.assign(arm=arm), "arm", **FAST)
+
+
+@pytest.mark.parametrize("typo", ["24,5", "n/a"])
+def test_a_numeric_covariate_with_a_typo_is_refused(table, typo):
+    """It became a factor with a level per value: other degrees of freedom, other p-values."""
+    age = table["age"].astype(str).where(table["subject"] != "90004", typo)
+    with pytest.raises(ValueError, match=rf"covariate 'age' holds numbers except for "
+                                         rf"'{typo}' \(subject 90004\)"):
+        run_study(table.assign(age=age), "sex", covariates=["age"], **FAST)
+    # a genuine factor (no value is a number) is still one
+    site = table["subject"].map(lambda s: "site A" if int(s) % 2 else "site B")
+    result = run_study(table.assign(site=site), "sex", covariates=["site"], **FAST)
+    assert (result.results["formula"] == "shape ~ site + sex").all()
+
+
+def test_the_report_names_missing_meshes_and_changing_groups(table):
+    """Subjects without a bone-side's mesh, and a subject whose label changes between its
+    meshes (a manifest typo), were nowhere in the report."""
+    gone = (table["subject"] == "90002") & (table["side"] == "R") & (table["bone"] == "ham")
+    sex = table["sex"].where(~((table["subject"] == "90001") & (table["bone"] == "lun")), "M")
+    result = run_study(table[~gone].assign(sex=sex[~gone]), "sex", **FAST)
+    assert "Right wrist, Hamate: 1 of the 9 subjects of this side have no mesh: 90002" in \
+        result.notes
+    assert any(n.startswith("the group 'sex' differs between the meshes of 1 subject(s): "
+                            "90001 (") for n in result.notes)
+
+
+def test_a_bad_mesh_in_a_study_gets_a_hint_the_study_accepts(table, tmp_path):
+    """The estimators' "pass on_invalid='repair'" named an option that run_study and
+    gsgw study do not have."""
+    sphere = table["mesh"].iloc[0]
+    V = np.vstack([sphere.vertices, sphere.vertices + 5.0])
+    F = np.vstack([sphere.faces, sphere.faces + len(sphere.vertices)])
+    path = tmp_path / "two.off"
+    with open(path, "w") as handle:
+        handle.write(f"OFF\n{len(V)} {len(F)} 0\n")
+        np.savetxt(handle, V)
+        np.savetxt(handle, np.c_[np.full(len(F), 3), F], fmt="%d")
+    bad = table.copy()
+    bad.loc[0, "mesh"] = str(path)
+    with pytest.raises(ValueError, match=r"two\.off: .*2 connected components.*; repair the "
+                                         r"file first \(sklearn_gsgw\.repair_mesh") as info:
+        run_study(bad, "sex", **FAST)
+    assert "on_invalid" not in str(info.value)
+    result = run_study(bad, "sex", on_error="skip", **FAST)
+    assert "on_invalid" not in result.skipped["reason"].iloc[0]

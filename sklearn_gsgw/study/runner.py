@@ -81,6 +81,71 @@ def _validate_table(table, group_column, covariates):
             bad = table.loc[absent, "subject"].astype(str).unique().tolist()
             raise ValueError(f"{what} {column!r} is missing for {len(bad)} subject(s): "
                              f"{listing(bad)}")
+        _check_labels(table[column], f"{what} {column!r}")
+    for column in covariates:
+        _check_numeric_covariate(table, column)
+
+
+def _check_labels(values: pd.Series, what: str) -> None:
+    """Labels that would split one group silently: numbers mixed with text (``2`` and
+    ``"2"``, as a spreadsheet's text cell gives), or text that differs only in case or in
+    surrounding blanks (``"F"``, ``"F "``, ``"f"``)."""
+    kinds = {"number" if isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+             else "text" if isinstance(v, str) else type(v).__name__ for v in values.unique()}
+    if {"number", "text"} <= kinds:
+        shown = [repr(v) for v in values.unique()]
+        raise ValueError(f"{what} mixes numbers and text ({listing(shown)}): the same label "
+                         "would count as two groups; make the column one type")
+    if kinds != {"text"}:
+        return
+    variants = {}
+    for label in values.unique():
+        variants.setdefault(label.strip().casefold(), []).append(label)
+    clashes = [" / ".join(repr(v) for v in sorted(group)) for group in variants.values()
+               if len(group) > 1]
+    if clashes:
+        raise ValueError(f"{what} has labels that differ only in case or surrounding blanks "
+                         f"({listing(clashes)}): they would count as different groups; make "
+                         "them identical in the metadata")
+
+
+def _cohort_notes(table: pd.DataFrame, group_column: str) -> list[str]:
+    """What the per-bone-side tables will not say: subjects whose group differs between
+    their meshes (allowed, e.g. an injured and a healthy wrist, but often a typo in a
+    manifest), and for each side and bone the subjects of that side that have no mesh of it."""
+    notes = []
+    groups = table.groupby("subject", sort=False)[group_column].unique()
+    varying = groups[groups.map(len) > 1]
+    if len(varying):
+        shown = [f"{s} ({'/'.join(map(str, g))})" for s, g in varying.items()]
+        notes.append(f"the group {group_column!r} differs between the meshes of "
+                     f"{len(varying)} subject(s): {listing(shown)}; each bone-side test uses "
+                     "the label of that mesh")
+    for side, rows in table.groupby("side", sort=True):
+        subjects = set(rows["subject"])
+        for bone, of_bone in rows.groupby("bone", sort=True):
+            missing = sorted(subjects - set(of_bone["subject"]), key=str)
+            if missing:
+                notes.append(f"{side_label(side)}, {bone_label(bone)}: {len(missing)} of the "
+                             f"{len(subjects)} subjects of this side have no mesh: "
+                             f"{listing(missing)}")
+    return notes
+
+
+def _check_numeric_covariate(table: pd.DataFrame, column: str) -> None:
+    """A text column whose values are mostly numbers is a numeric covariate with typos (a
+    decimal comma, "n/a"), not a factor with a level per value: refuse it, naming the cells."""
+    values = table[column]
+    if values.dtype.kind in "biufc" or isinstance(values.dtype, pd.CategoricalDtype):
+        return
+    numbers = pd.to_numeric(values, errors="coerce")
+    text = numbers.isna()
+    if text.any() and not text.all() and (~text).mean() >= 0.5:
+        cells = [f"{v!r} (subject {s})" for v, s in
+                 table.loc[text, [column, "subject"]].drop_duplicates().itertuples(index=False)]
+        raise ValueError(f"covariate {column!r} holds numbers except for {listing(cells)}; "
+                         "correct those cells (a decimal comma? a placeholder?), or it would "
+                         "be encoded as a factor with one level per value")
 
 
 def _check_covariates(covariates) -> tuple[str, ...]:
@@ -289,6 +354,7 @@ def run_study(
     timings: dict[str, float] = {}
     covariates = _check_covariates(covariates)
     _validate_table(table, group_column, covariates)
+    notes.extend(_cohort_notes(table, group_column))
     on_error = _check_choice("on_error", on_error, ON_ERROR)
     test = _check_choice("test", test, TESTS)
     if random_state is not None:

@@ -34,14 +34,27 @@ def _item_label(item, index: int) -> str:
     return os.fspath(item) if isinstance(item, (str, os.PathLike)) else f"row {index}"
 
 
+#: The estimators' repair hint, and what a study (which does not repair) can do instead.
+_REPAIR_HINTS = {
+    "pass on_invalid='repair' to fix them": "repair the file first (sklearn_gsgw.repair_mesh, "
+    "then save the mesh) or leave it out (on_error='skip', gsgw study --on-error skip)",
+    "pass on_invalid='repair' to keep the largest one": "keep its largest component in the "
+    "file first (sklearn_gsgw.repair_mesh) or leave it out (on_error='skip', gsgw study "
+    "--on-error skip)",
+}
+
+
 def _named(exc: Exception, label: str) -> str:
-    """The message of ``exc`` led by ``label`` (the full path instead of a bare file name)."""
+    """The message of ``exc`` led by ``label`` (the full path instead of a bare file name),
+    with the estimators' ``on_invalid='repair'`` hint replaced by what a study can do."""
     message = str(exc)
     # the solve saw a one-item list: its own name for an unnamed mesh is "X[0]"
     for prefix in (label, os.path.basename(label), "X[0]"):
         if message.startswith(prefix + ":"):
             message = message[len(prefix) + 1:].lstrip()
             break
+    for hint, instead in _REPAIR_HINTS.items():
+        message = message.replace(hint, instead)
     return f"{label}: {message}"
 
 
