@@ -370,6 +370,9 @@ def test_wrist_database_joins_metadata_frames_and_csvs(database, tmp_path):
         "00451": "F", "14819": "M", "90002": "F"}
     assert table["age"].dtype.kind == "i"
     assert "Subject_ID" in meta.columns and meta["Subject_ID"].iloc[0] == 451  # not modified
+    # 99999 has no mesh: left out, and said so (it was dropped without a word)
+    assert any(n.startswith("1 subject(s) of the metadata have no mesh under ")
+               and n.endswith("and are not studied: 99999") for n in table.attrs["notes"])
     csv = tmp_path / "meta.csv"
     csv.write_text("ID,sex,group\n00451,F,a\n14819,M,b\n90002,F,a\n")
     from_csv = load_wrist_database(database, csv)

@@ -162,7 +162,7 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
     if not records:
         raise ValueError(f"{root}: no mesh files of the requested bones and sides")
     table = _finish_table(root, pd.DataFrame.from_records(records), metadata, id_width=5)
-    table.attrs["notes"] = _absent_side_notes(absent, len(subjects))
+    table.attrs["notes"] += _absent_side_notes(absent, len(subjects))
     return table
 
 
@@ -293,9 +293,9 @@ def load_mesh_folder(root, pattern, *, metadata=None, glob="**/*", strict=False,
     widths = {len(s) for s in table["subject"]}
     width = widths.pop() if len(widths) == 1 and table["subject"].str.isdigit().all() else None
     table = _finish_table(root, table, metadata, id_width=width)
-    table.attrs["notes"] = [] if not ignored else [
-        f"{len(ignored)} mesh file(s) under {root} do not match the pattern and were not "
-        f"loaded: {listing(ignored)}"]
+    if ignored:
+        table.attrs["notes"].append(f"{len(ignored)} mesh file(s) under {root} do not match "
+                                    f"the pattern and were not loaded: {listing(ignored)}")
     return table
 
 
@@ -371,18 +371,27 @@ def _normalize_id(value, width) -> str:
 
 
 def _finish_table(root, table: pd.DataFrame, metadata, *, id_width) -> pd.DataFrame:
-    """Add the lazy mesh column, join the metadata, order the columns and rows."""
+    """Add the lazy mesh column, join the metadata, order the columns and rows;
+    ``attrs["notes"]`` names the metadata's subjects that have no mesh."""
     table["mesh"] = table["path"]
     extra = [c for c in table.columns if c not in COHORT_COLUMNS]
     table = table[[*COHORT_COLUMNS, *extra]]
+    notes = []
     if metadata is not None:
         meta = read_metadata(metadata, id_width=id_width)
         overlap = [c for c in meta.columns[1:] if c in extra]
         if overlap:
-            raise ValueError(f"metadata columns {overlap} clash with pattern groups")
+            raise ValueError(f"metadata columns {overlap} clash with columns of the mesh "
+                             "table (pattern groups or manifest columns); rename one")
         absent = sorted(set(table["subject"]) - set(meta["subject"]))
         if absent:
             raise ValueError(f"{root}: {len(absent)} subject(s) missing from the metadata: "
                              f"{listing(absent)}")
+        surplus = sorted(set(meta["subject"]) - set(table["subject"]))
+        if surplus:
+            notes.append(f"{len(surplus)} subject(s) of the metadata have no mesh under "
+                         f"{root} and are not studied: {listing(surplus)}")
         table = table.merge(meta, on="subject", how="left", validate="many_to_one")
-    return _sorted_table(table)
+    table = _sorted_table(table)
+    table.attrs["notes"] = notes
+    return table
