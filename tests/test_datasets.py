@@ -418,6 +418,16 @@ def test_wrist_database_missing_folders(tmp_path, database):
     assert table.attrs["notes"] == ["side L: 1 subject(s) have no LeftIV/ folder: 90002"]
     assert len(load_wrist_database(database, sides=["right"])) == (table["side"] == "R").sum()
     assert load_wrist_database(database, sides=["right"]).attrs["notes"] == []
+    # an emptied side folder and a renamed subject folder: their meshes drop out, and the
+    # notes say so (they said nothing)
+    (database / "90002" / "LeftIV").mkdir()
+    (database / "00451").rename(database / "00451_rescan")
+    notes = load_wrist_database(database).attrs["notes"]
+    assert "side L: 1 subject(s) have a LeftIV/ folder without .iv files: 90002" in notes
+    assert any(n.endswith("hold side folders but are not named as subjects (five digits) "
+                          "and were not read: 00451_rescan") for n in notes)
+    (database / "00451_rescan").rename(database / "00451")
+    (database / "90002" / "LeftIV").rmdir()
     # no subject has a left folder: the right wrists only, and one note; none at all: error
     for folder in database.glob("*/LeftIV"):
         for file in folder.iterdir():

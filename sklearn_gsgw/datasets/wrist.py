@@ -93,7 +93,9 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
         :data:`~sklearn_gsgw.datasets.ALL_BONES`: columns ``subject`` (str), ``side``,
         ``bone``, ``mesh`` (the file path, loaded lazily by the transformers), ``path``
         (the same absolute path), then the metadata columns. ``attrs["notes"]`` lists the
-        side folders that are absent.
+        side folders that are absent or hold no ``.iv`` file, the folders laid out as a
+        subject's but not named as one (not five digits, e.g. ``90002_rescan``) and the
+        metadata's subjects without a mesh.
 
     Raises
     ------
@@ -115,7 +117,8 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
         found = listing(p.name for p in entries) or "nothing"
         raise ValueError(f"{root}: no subject folders (five-digit names such as 14819) in the "
                          f"database folder; found: {found}")
-    records, unparsed, mismatched, absent = [], [], [], {side: [] for side in sorted(sides)}
+    records, unparsed, mismatched = [], [], []
+    absent, empty = ({side: [] for side in sorted(sides)} for _ in range(2))
     for subject in subjects:
         for side in sorted(sides):
             folder = _side_folder(root / subject, side)
@@ -126,7 +129,10 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
                 refused.append(f"{folder.relative_to(root).as_posix()} "
                                f"({link_problem(folder, root)})")
                 continue
-            for file in sorted(folder.iterdir()):
+            files = sorted(folder.iterdir())
+            if not any(f.suffix.lower() == ".iv" for f in files):
+                empty[side].append(subject)
+            for file in files:
                 relative = file.relative_to(root).as_posix()
                 if file.suffix.lower() == ".iv" and link_problem(file, root):
                     refused.append(f"{relative} ({link_problem(file, root)})")
@@ -163,6 +169,17 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
         raise ValueError(f"{root}: no mesh files of the requested bones and sides")
     table = _finish_table(root, pd.DataFrame.from_records(records), metadata, id_width=5)
     table.attrs["notes"] += _absent_side_notes(absent, len(subjects))
+    table.attrs["notes"] += [f"side {side}: {len(names)} subject(s) have a {_SIDE_FOLDERS[side]}/ "
+                             f"folder without .iv files: {listing(names)}"
+                             for side, names in empty.items() if names]
+    # folders laid out as a subject's (a LeftIV/ or RightIV/ inside) under another name
+    others = [p.name for p in entries if p.is_dir() and not _SUBJECT_FOLDER.fullmatch(p.name)
+              and not link_problem(p, root)
+              and any(_side_folder(p, side) is not None for side in _SIDE_FOLDERS)]
+    if others:
+        table.attrs["notes"].append(f"{len(others)} folder(s) under {root} hold side folders "
+                                    "but are not named as subjects (five digits) and were not "
+                                    f"read: {listing(others)}")
     return table
 
 
