@@ -86,7 +86,7 @@ def test_three_groups_give_a_pairwise_table_per_bone(table, tmp_path):
     for heading in ("### Pairwise comparisons: Lunate (Right wrist)",
                     "### Pairwise comparisons: Hamate (Left wrist)"):
         start = text.index(heading)
-        assert "Model: shape ~ age + arm (MANCOVA)." in text[start:start + 400]
+        assert "Model: shape ~ age + arm (MANCOVA; age numeric)." in text[start:start + 400]
         assert "control vs injured (3, 3)" in text[start:start + 2000]
     assert len(pd.read_csv(tmp_path / "out" / "pairwise.csv")) == len(pairs)
 
@@ -103,7 +103,7 @@ def test_cli_covariates_and_permanova(table, tmp_path, capsys):
     text = (out / "report.md").read_text()
     for side in ("## Right wrist", "## Left wrist"):
         start = text.index(side)
-        assert text[start:].split("\n")[2] == "Model: shape ~ age + sex (PERMANOVA)."
+        assert text[start:].split("\n")[2] == "Model: shape ~ age + sex (PERMANOVA; age numeric)."
     results = pd.read_csv(out / "results.csv")
     assert results["manova_p"].isna().all() and results["permutation_p"].notna().all()
     assert "sensitivity grid skipped: it is a one-way MANOVA grid" in text
@@ -142,7 +142,7 @@ def test_group_labels_mixing_numbers_and_text_are_refused(table):
 
 
 @pytest.mark.parametrize("typo", ["24,5", "n/a"])
-def test_a_numeric_covariate_with_a_typo_is_refused(table, typo):
+def test_a_numeric_covariate_with_a_typo_is_refused(table, typo, tmp_path):
     """It became a factor with a level per value: other degrees of freedom, other p-values."""
     age = table["age"].astype(str).where(table["subject"] != "90004", typo)
     with pytest.raises(ValueError, match=rf"covariate 'age' holds numbers except for "
@@ -150,8 +150,14 @@ def test_a_numeric_covariate_with_a_typo_is_refused(table, typo):
         run_study(table.assign(age=age), "sex", covariates=["age"], **FAST)
     # a genuine factor (no value is a number) is still one
     site = table["subject"].map(lambda s: "site A" if int(s) % 2 else "site B")
-    result = run_study(table.assign(site=site), "sex", covariates=["site"], **FAST)
-    assert (result.results["formula"] == "shape ~ site + sex").all()
+    result = run_study(table.assign(site=site), "sex", covariates=["age", "site"], **FAST)
+    assert (result.results["formula"] == "shape ~ age + site + sex").all()
+    # the report says how each covariate was read
+    assert result.parameters["covariate_encodings"] == ["age numeric",
+                                                        "site categorical with 2 levels"]
+    write_report(result, tmp_path / "report", figures=False)
+    assert ("Model: shape ~ age + site + sex (MANCOVA; age numeric; site categorical with 2 "
+            "levels).") in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_the_report_names_missing_meshes_and_changing_groups(table):

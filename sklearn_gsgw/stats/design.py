@@ -67,6 +67,13 @@ def _is_categorical(column: pd.Series) -> bool:
             or pd.api.types.is_object_dtype(column) or pd.api.types.is_string_dtype(column))
 
 
+def covariate_encodings(frame: pd.DataFrame) -> list[str]:
+    """How :func:`encode_covariates` reads each column of ``frame``, for a report:
+    ``"age numeric"`` or ``"site categorical with 3 levels"``."""
+    return [f"{name} categorical with {frame[name].nunique()} levels"
+            if _is_categorical(frame[name]) else f"{name} numeric" for name in frame.columns]
+
+
 def _as_frame(covariates, n_samples: int) -> pd.DataFrame:
     if isinstance(covariates, pd.Series):
         covariates = covariates.to_frame()

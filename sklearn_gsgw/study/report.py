@@ -158,7 +158,7 @@ def _side_caption(result: StudyResult, side: str, corrected: bool = False,
 
 def _test_methods(p: dict, sizes) -> str:
     """The sentence of methods_text that describes the model and the tests."""
-    covariates = p.get("covariates") or []
+    covariates = p.get("covariate_encodings") or p.get("covariates") or []
     after = (f", the group term tested after the covariates {', '.join(covariates)}"
              if covariates else "")
     groups = (f"difference between the '{p['group_column']}' groups (sizes per bone: "
@@ -334,7 +334,8 @@ def _model_line(result: StudyResult) -> str:
     p = result.parameters
     test = "PERMANOVA" if p.get("test") == "permanova" else (
         "MANCOVA" if p.get("covariates") else "MANOVA")
-    return f"Model: {p.get('formula') or 'shape ~ ' + p['group_column']} ({test})."
+    encodings = "".join(f"; {e}" for e in p.get("covariate_encodings") or [])
+    return f"Model: {p.get('formula') or 'shape ~ ' + p['group_column']} ({test}{encodings})."
 
 
 def _pairwise_tables(result: StudyResult, side: str) -> dict:

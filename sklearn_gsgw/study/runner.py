@@ -20,6 +20,7 @@ import pandas as pd
 from .._parallel import parallel_map
 from .._version import __version__
 from ..datasets._files import listing
+from ..stats.design import covariate_encodings
 from .features import check_descriptors, descriptor_estimator, descriptor_matrices
 from .group_tests import (
     TESTS,
@@ -459,6 +460,7 @@ def run_study(
         n_eigs_solved=n_solve, resolution=resolution, n_components=n_components,
         n_permutations=n_permutations, statistic=statistic, random_state=random_state,
         test=test, covariates=list(covariates), formula=formula,
+        covariate_encodings=covariate_encodings(table[list(covariates)]),
         laplacian=lbo.laplacian, mass=lbo.mass, gsgw_kernel=gsgw.kernel,
         gsgw_lpfactor=gsgw.lpfactor,
         sensitivity=list(sensitivity) if sensitivity else None,
