@@ -118,7 +118,8 @@ def load_wrist_database(root, metadata=None, *, bones=None, sides=None) -> pd.Da
         raise ValueError(f"{root}: no subject folders (five-digit names such as 14819) in the "
                          f"database folder; found: {found}")
     records, unparsed, mismatched = [], [], []
-    absent, empty = ({side: [] for side in sorted(sides)} for _ in range(2))
+    absent = {side: [] for side in sorted(sides)}  # subjects without the side folder
+    empty = {side: [] for side in sorted(sides)}  # with it, but no .iv file in it
     for subject in subjects:
         for side in sorted(sides):
             folder = _side_folder(root / subject, side)

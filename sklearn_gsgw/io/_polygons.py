@@ -19,7 +19,7 @@ def parse_numbers(tokens, dtype, name: str, what: str) -> np.ndarray:
             raise ValueError
         return np.array(tokens, dtype=dtype)
     except (ValueError, OverflowError, TypeError):
-        bad = next((t for t in tokens if not _is_number(t, dtype)), tokens[0] if tokens else b"")
+        bad = next((t for t in tokens if not is_number(t, dtype)), tokens[0] if tokens else b"")
         raise ValueError(
             f"{name}: {what}: {bad[:40].decode(errors='replace')!r} is not a number "
             f"(truncated or malformed file?)"
@@ -81,7 +81,8 @@ def check_text_end(data: bytes, name: str) -> None:
 _NUMBER_END = frozenset(bytes([c]) for c in b"0123456789.+-eE")
 
 
-def _is_number(token: bytes, dtype) -> bool:
+def is_number(token: bytes, dtype) -> bool:
+    """Whether ``token`` is one number of ``dtype`` as the formats write it (no underscores)."""
     try:
         if b"_" in token:
             raise ValueError

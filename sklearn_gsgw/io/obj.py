@@ -18,7 +18,14 @@ import re
 
 import numpy as np
 
-from ._polygons import check_text_end, fan_triangulate, line_number, parse_numbers, strip_bom
+from ._polygons import (
+    check_text_end,
+    fan_triangulate,
+    is_number,
+    line_number,
+    parse_numbers,
+    strip_bom,
+)
 
 __all__ = ["read_obj"]
 
@@ -74,7 +81,8 @@ def _faces(rows, vertex_rows_before: np.ndarray, data: bytes, name: str) -> np.n
             raise ValueError
         corners = np.array(corner_text.split(), dtype=np.int64)
     except (ValueError, OverflowError):
-        bad = next(i for i, text in enumerate(texts) if not _all_integers(text))
+        bad = next(i for i, text in enumerate(texts)
+                   if not all(is_number(t, np.int64) for t in text.split()))
         raise ValueError(
             f"{name}: line {line_number(data, rows[bad][2])}: face corners must be "
             f"integer vertex numbers, got {texts[bad].strip()[:60].decode(errors='replace')!r}"
@@ -85,16 +93,6 @@ def _faces(rows, vertex_rows_before: np.ndarray, data: bytes, name: str) -> np.n
     index = np.where((corners == 0) | (index < 0), -1, index)
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     return fan_triangulate(index, offsets, name)
-
-
-def _all_integers(text: bytes) -> bool:
-    try:
-        if b"_" in text:
-            raise ValueError
-        np.array(text.split(), dtype=np.int64)
-    except (ValueError, OverflowError):
-        return False
-    return True
 
 
 def read_obj(data: bytes, name: str):

@@ -91,16 +91,17 @@ def _check_labels(values: pd.Series, what: str) -> None:
     """Labels that would split one group silently: numbers mixed with text (``2`` and
     ``"2"``, as a spreadsheet's text cell gives), or text that differs only in case or in
     surrounding blanks (``"F"``, ``"F "``, ``"f"``)."""
+    labels = values.unique()
     kinds = {"number" if isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
-             else "text" if isinstance(v, str) else type(v).__name__ for v in values.unique()}
+             else "text" if isinstance(v, str) else type(v).__name__ for v in labels}
     if {"number", "text"} <= kinds:
-        shown = [repr(v) for v in values.unique()]
+        shown = [repr(v) for v in labels]
         raise ValueError(f"{what} mixes numbers and text ({listing(shown)}): the same label "
                          "would count as two groups; make the column one type")
     if kinds != {"text"}:
         return
     variants = {}
-    for label in values.unique():
+    for label in labels:
         variants.setdefault(label.strip().casefold(), []).append(label)
     clashes = [" / ".join(repr(v) for v in sorted(group)) for group in variants.values()
                if len(group) > 1]
