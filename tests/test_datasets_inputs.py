@@ -99,6 +99,34 @@ def test_select_meshes_by_names_present(manifest):
         select_meshes(table, sides=["X"])
 
 
+@pytest.mark.parametrize(("sep", "decimal"), [(";", ","), ("\t", ".")])
+def test_metadata_and_manifests_in_a_spreadsheet_locale_delimiter(manifest, tmp_path, sep,
+                                                                  decimal):
+    """A ';' CSV (with its decimal comma, as Excel writes in such locales) or a tab-separated
+    one was one column: 'no subject-ID column; found ['subject;sex;age']'."""
+    meta = tmp_path / "meta.csv"
+    meta.write_text(f"subject{sep}sex{sep}age\n7{sep}F{sep}24{decimal}5\n8{sep}M{sep}31\n")
+    table = read_metadata(meta, id_width=None)
+    assert table.to_dict("list") == {"subject": ["7", "8"], "sex": ["F", "M"],
+                                     "age": [24.5, 31.0]}
+    pd.read_csv(manifest).to_csv(manifest, sep=sep, decimal=decimal, index=False)
+    assert load_manifest(manifest)[["subject", "bone"]].values.tolist() == [
+        ["7", "ulna"], ["7", "radius"], ["8", "ulna"], ["8", "radius"]]
+
+
+def test_rows_of_empty_cells_are_blank_lines_and_other_rows_keep_their_line(tmp_path):
+    """A deleted spreadsheet row (',,') was 'a row without a subject ID', with no line."""
+    meta = tmp_path / "meta.csv"
+    meta.write_text("subject,sex,age\n7,F,24\n,,\n8,M,31\n")
+    assert read_metadata(meta, id_width=None)["subject"].tolist() == ["7", "8"]
+    meta.write_text("subject,sex,age\n7,F,24\n,,\n,M,31\n")
+    with pytest.raises(ValueError, match=re.escape(f"{meta}: line(s) 4 without a subject ID")):
+        read_metadata(meta, id_width=None)
+    with pytest.raises(ValueError, match=re.escape("metadata: row(s) 11 (index) without a "
+                                                   "subject ID")):
+        read_metadata(pd.DataFrame({"id": ["7", None]}, index=[10, 11]), id_width=None)
+
+
 @pytest.mark.parametrize(("content", "message"), [
     (b"", "metadata file is empty"),
     ("subject,sex\n90001,F\u00e9minin\n".encode("latin-1"), "metadata file is not UTF-8 text"),

@@ -27,6 +27,12 @@ def listing(items) -> str:
 def read_csv_file(path, what: str, **options) -> pd.DataFrame:
     """``pandas.read_csv(path, **options)``, with every failure a ValueError naming the file.
 
+    The delimiter is read off the header line, as spreadsheets write it: a comma; else a
+    semicolon (the CSV of locales with a decimal comma, so ``24,5`` is read as 24.5); else
+    a tab. Rows whose cells are all empty (``,,,``, a deleted spreadsheet row) are left out
+    like blank lines; the other rows keep their position, so ``index + 2`` is the line
+    number of a row in a file without blank lines.
+
     Parameters
     ----------
     path : str or path
@@ -45,7 +51,7 @@ def read_csv_file(path, what: str, **options) -> pd.DataFrame:
     if not os.path.isfile(name):
         raise ValueError(f"{name}: {what} file does not exist")
     try:
-        return pd.read_csv(name, encoding="utf-8", **options)
+        table = pd.read_csv(name, encoding="utf-8", **_delimiter_options(name), **options)
     except UnicodeDecodeError as exc:
         raise ValueError(f"{name}: {what} file is not UTF-8 text (byte {exc.start}: "
                          f"{exc.reason}); save it as UTF-8 CSV") from None
@@ -54,6 +60,22 @@ def read_csv_file(path, what: str, **options) -> pd.DataFrame:
                          "row") from None
     except pd.errors.ParserError as exc:
         raise ValueError(f"{name}: {what} file is not a valid CSV table: {exc}") from None
+    return table[table.notna().any(axis=1)] if len(table.columns) else table
+
+
+def _delimiter_options(name: str) -> dict:
+    """``read_csv`` options for the delimiter of the file's header line (see
+    :func:`read_csv_file`)."""
+    with open(name, encoding="utf-8-sig", errors="replace") as file:
+        start = file.read(1 << 16)  # a header line, not a whole file without line breaks
+    header = next((line for line in start.splitlines() if line.strip()), "")
+    if "," in header:
+        return {}
+    if ";" in header:
+        return {"sep": ";", "decimal": ","}
+    if "\t" in header:
+        return {"sep": "\t"}
+    return {}
 
 
 def link_problem(path: Path, root: Path | None = None) -> str | None:

@@ -359,8 +359,10 @@ def read_metadata(metadata, *, id_width: int | None = 5) -> pd.DataFrame:
         raise ValueError(f"{name}: metadata columns {clashing} clash with the mesh-table "
                          f"columns {list(COHORT_COLUMNS)}; rename them")
     if ids.isna().any():
-        raise ValueError(f"{name}: {int(ids.isna().sum())} row(s) without a subject ID in "
-                         f"column {id_column!r}")
+        rows = ids.index[ids.isna().to_numpy()]
+        where = (f"line(s) {listing(rows + 2)}" if name != "metadata"  # the header is line 1
+                 else f"row(s) {listing(rows)} (index)")
+        raise ValueError(f"{name}: {where} without a subject ID in column {id_column!r}")
     ids = ids.map(lambda value: _normalize_id(value, id_width))
     repeated = sorted(set(ids[ids.duplicated()]))
     if repeated:
