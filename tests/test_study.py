@@ -322,7 +322,7 @@ def test_bad_tables_and_parameters_raise_clear_errors(small_table):
     with pytest.raises(ValueError, match="DataFrame"):
         run_study(small_table.to_dict())
     one_group = small_table.assign(sex="F")
-    with pytest.raises(ValueError, match="nothing to test"):
+    with pytest.raises(ValueError, match="no bone-side can be tested: .*one group only"):
         run_study(one_group, sensitivity=None)
 
 

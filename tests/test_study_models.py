@@ -141,6 +141,32 @@ def test_group_labels_mixing_numbers_and_text_are_refused(table):
         run_study(table.assign(arm=arm), "arm", **FAST)
 
 
+@pytest.mark.parametrize("as_text", [lambda v: f"{v:g}", lambda v: f"{v:.1f}"])
+def test_a_covariate_of_numbers_stored_as_text_is_refused(table, as_text):
+    """A column of numbers as text ("24.5", as a ';' CSV with decimal points or
+    read_excel(dtype=str) gives) was a factor with one level per value, silently."""
+    age = table["age"].map(as_text)
+    with pytest.raises(ValueError, match=r"covariate 'age' is text that holds only numbers "
+                                         r"\('.*'\).*pandas.to_numeric.*'category'"):
+        run_study(table.assign(age=age), "sex", covariates=["age"], **FAST)
+    # as the message says: a category is a factor, pandas.to_numeric a number
+    site = table["subject"].map(lambda s: str(int(s) % 2 + 1))
+    as_factor = run_study(table.assign(site=site.astype("category")), "sex",
+                          covariates=["site"], **FAST)
+    assert as_factor.parameters["covariate_encodings"] == ["site categorical with 2 levels"]
+    as_number = run_study(table.assign(age=pd.to_numeric(age)), "sex", covariates=["age"],
+                          **FAST)
+    assert as_number.parameters["covariate_encodings"] == ["age numeric"]
+
+
+def test_an_untestable_model_is_not_blamed_on_the_groups(table):
+    """With a constant covariate the message said 'no bone-side has two or more groups'."""
+    with pytest.raises(ValueError, match=r"no bone-side can be tested: .*covariate 'site' is "
+                                         r"constant") as caught:
+        run_study(table.assign(site="A"), "sex", covariates=["site"], **FAST)
+    assert "groups of at least" not in str(caught.value)
+
+
 @pytest.mark.parametrize("typo", ["24,5", "n/a"])
 def test_a_numeric_covariate_with_a_typo_is_refused(table, typo, tmp_path):
     """It became a factor with a level per value: other degrees of freedom, other p-values."""

@@ -136,15 +136,22 @@ def _cohort_notes(table: pd.DataFrame, group_column: str) -> list[str]:
 
 def _check_numeric_covariate(table: pd.DataFrame, column: str) -> None:
     """A text column whose values are mostly numbers is a numeric covariate with typos (a
-    decimal comma, "n/a"), not a factor with a level per value: refuse it, naming the cells."""
+    decimal comma, "n/a") or stored as text, not a factor with a level per value: refuse
+    it, naming the cells, or saying how to make it a number or a factor."""
     values = table[column]
     if values.dtype.kind in "biufc" or isinstance(values.dtype, pd.CategoricalDtype):
         return
-    numbers = pd.to_numeric(values, errors="coerce")
-    text = numbers.isna()
-    if text.any() and not text.all() and (~text).mean() >= 0.5:
-        cells = [f"{v!r} (subject {s})" for v, s in
-                 table.loc[text, [column, "subject"]].drop_duplicates().itertuples(index=False)]
+    present = values.dropna()
+    text = pd.to_numeric(present, errors="coerce").isna()
+    if len(present) and not text.any() and present.map(type).eq(str).all():
+        shown = listing(repr(v) for v in present.unique())
+        raise ValueError(f"covariate {column!r} is text that holds only numbers ({shown}), "
+                         "which would be encoded as a factor with one level per value; make "
+                         "it numeric (pandas.to_numeric) for a numeric covariate, or a pandas "
+                         "'category' for a factor")
+    if text.any() and (~text).mean() >= 0.5:
+        bad = table.loc[present.index[text.to_numpy()], [column, "subject"]]
+        cells = [f"{v!r} (subject {s})" for v, s in bad.drop_duplicates().itertuples(index=False)]
         raise ValueError(f"covariate {column!r} holds numbers except for {listing(cells)}; "
                          "correct those cells (a decimal comma? a placeholder?), or it would "
                          "be encoded as a factor with one level per value")
@@ -429,8 +436,7 @@ def run_study(
     done = iter(parallel_map(run_test, tasks, n_jobs=1, verbose=verbose, desc="group tests"))
     outcomes = [next(done) if p["testable"] else None for p in plan]
     if not runnable:
-        raise ValueError(f"no bone-side has two or more {group_column!r} groups of at least "
-                         "2 subjects: nothing to test; "
+        raise ValueError("no bone-side can be tested: "
                          + "; ".join(dict.fromkeys(f"{p['where']}: {p['note']}" for p in plan)))
     formula = model_formula(group_column, covariates)
     records = [_record(p, o, formula, n_skipped) for p, o in zip(plan, outcomes, strict=True)]
