@@ -356,15 +356,15 @@ def test_report_files_and_self_contained_html(small_result, tmp_path):
     names = {"report.md", "report.html", "results.csv", "table_right.csv", "table_left.csv",
              "corrected_right.csv", "corrected_left.csv", "sensitivity.csv", "parameters.json"}
     figures = {f"figures/{n}.png" for n in
-               ("gsgw_codes", "kernel_bank", "sensitivity", "eigenfunctions")}
+               ("gsgw_codes", "kernel_bank", "sensitivity", "eigenfunctions", "group_scores")}
     assert names | figures <= set(files)
     for path in files.values():
         assert path.is_file() and path.stat().st_size > 0
     html = files["report.html"].read_text()
     images = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    assert len(images) == 4
+    assert len(images) == 5
     for data, name in zip(images, ("gsgw_codes", "kernel_bank", "sensitivity",
-                                   "eigenfunctions"), strict=True):
+                                   "eigenfunctions", "group_scores"), strict=True):
         assert base64.b64decode(data) == files[f"figures/{name}.png"].read_bytes()
     assert "Right wrist" in html and "Left wrist" in html
     assert html.count("<table>") == 4  # 2 sides x (p-values, corrected)
@@ -415,6 +415,35 @@ def test_gsgw_code_figure_shows_the_tested_features(small_result):
     assert [len(ax.get_lines()) for ax in figure.axes] == [2, 3]  # two types, then one type
 
 
+def test_group_score_figure_shows_each_tested_bone_side_by_group(small_result):
+    """One panel per tested bone-side: its GSGW rows on the two leading whitened principal
+    components (the PCA before its MANOVA), a colour per group, the test's p in the title."""
+    from sklearn_gsgw.stats import RankCappedPCA
+    from sklearn_gsgw.study.report import format_pvalue
+
+    result = small_result
+    tested = result.results.query("descriptor == 'gsgw'").dropna(subset="permutation_p")
+    figure = make_figures(result)["group_scores"]
+    panels = [ax for ax in figure.axes if ax.collections]
+    assert len(panels) == len(tested) > 0
+    for ax, row in zip(panels, tested.itertuples(), strict=True):
+        assert f"permutation p = {format_pvalue(row.permutation_p)}" in ax.get_title()
+        rows = result.meta.query("side == @row.side and bone == @row.bone").index
+        expected = RankCappedPCA(n_components=2).fit_transform(result.features["gsgw"][rows])
+        sex = result.meta["sex"].to_numpy()[rows]
+        for group, points in zip(("F", "M"), ax.collections, strict=True):
+            np.testing.assert_allclose(points.get_offsets(), expected[sex == group])
+    # untested bone-sides have no panel
+    no_lunate = result.results.assign(permutation_p=np.where(
+        result.results["bone"] == "lun", np.nan, result.results["permutation_p"]))
+    from dataclasses import replace
+
+    fewer = make_figures(replace(result, results=no_lunate))["group_scores"]
+    titles = [ax.get_title() for ax in fewer.axes if ax.collections]
+    assert len(titles) == len(tested) - (tested["bone"] == "lun").sum() < len(tested)
+    assert not any("Lunate" in t for t in titles)
+
+
 def test_better_p_is_bold_and_large_p_highlighted():
     from sklearn_gsgw.study.report import _better_mask, _markdown_table
 
@@ -431,7 +460,8 @@ def test_better_p_is_bold_and_large_p_highlighted():
 def test_figures_are_drawn_without_pyplot(small_result):
     had_pyplot = "matplotlib.pyplot" in sys.modules
     figures = make_figures(small_result)
-    assert set(figures) == {"gsgw_codes", "kernel_bank", "sensitivity", "eigenfunctions"}
+    assert set(figures) == {"gsgw_codes", "kernel_bank", "sensitivity", "eigenfunctions",
+                            "group_scores"}
     assert len(figures["kernel_bank"].axes) == 4
     assert len(figures["eigenfunctions"].axes) == 4
     if not had_pyplot:

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 __all__ = [
     "figure_to_png",
     "plot_eigenfunctions",
+    "plot_group_scores",
     "plot_gsgw_codes",
     "plot_kernel_bank",
     "plot_sensitivity",
@@ -81,6 +82,54 @@ def plot_gsgw_codes(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], *,
         ax.set_ylabel("GSGW code")
         ax.set_xlim(1, max(v.size for v in values))
         ax.legend(fontsize="small")
+    return figure
+
+
+def plot_group_scores(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], *,
+                      n_columns: int = 4, axis_labels: tuple[str, str] = ("PC 1", "PC 2"),
+                      legend_title: str | None = None) -> Figure:
+    """Scatter plots of two scores per shape, coloured by group: one panel per test.
+
+    Parameters
+    ----------
+    panels : sequence of (title, ndarray of shape (n, 2), ndarray of shape (n,))
+        Each panel's title, the two scores of its ``n`` shapes and their group labels.
+        A group has the same colour and marker in every panel.
+    n_columns : int, default=4
+        Panels per row of the grid.
+    axis_labels : (str, str), default=("PC 1", "PC 2")
+    legend_title : str or None, default=None
+        Title of the one legend of the figure (the group column, say).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if not panels:
+        raise ValueError("plot_group_scores needs at least one panel")
+    groups = sorted({label for _, _, labels in panels for label in labels}, key=str)
+    markers = "osD^v<>ph*"
+    colours = [f"C{i % 10}" for i in range(len(groups))]
+    n_columns = min(n_columns, len(panels))
+    n_rows = -(-len(panels) // n_columns)
+    figure = _new_figure(2.6 * n_columns + 1.2, 2.5 * n_rows + 0.3)
+    axes = figure.subplots(n_rows, n_columns, squeeze=False).ravel()
+    for ax, (title, scores, labels) in zip(axes[:len(panels)], panels, strict=True):
+        scores, labels = np.asarray(scores, dtype=np.float64), np.asarray(labels, dtype=object)
+        for i, group in enumerate(groups):
+            mine = labels == group
+            ax.scatter(scores[mine, 0], scores[mine, 1], s=22, color=colours[i],
+                       marker=markers[i % len(markers)], label=str(group), alpha=0.85,
+                       edgecolors="none")
+        ax.set_title(title, fontsize="small")
+        ax.set_xlabel(axis_labels[0], fontsize="small")
+        ax.set_ylabel(axis_labels[1], fontsize="small")
+        ax.tick_params(labelsize="x-small")
+    for ax in axes[len(panels):]:
+        ax.set_axis_off()
+    handles, names = axes[0].get_legend_handles_labels()
+    figure.legend(handles, names, loc="outside right upper", title=legend_title,
+                  fontsize="small")
     return figure
 
 

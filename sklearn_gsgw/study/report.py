@@ -61,6 +61,10 @@ FIGURE_CAPTIONS = {
                    "the number of eigenvalues.",
     "eigenfunctions": "(d) A bone surface coloured by its 2nd to 5th Laplace-Beltrami "
                       "eigenfunctions (blue negative, red positive).",
+    "group_scores": "(e) Each tested bone-side's shapes on the first two principal components "
+                    "of one descriptor (whitened, as before its MANOVA), coloured by group, "
+                    "with the test's permutation p. The scores are not adjusted for "
+                    "covariates.",
 }
 
 
@@ -277,7 +281,8 @@ def make_figures(result: StudyResult) -> dict:
     -------
     dict of str to matplotlib.figure.Figure
         ``"gsgw_codes"``, ``"kernel_bank"``, ``"sensitivity"`` (when the grid was
-        computed) and ``"eigenfunctions"`` (when the example has its mesh).
+        computed), ``"eigenfunctions"`` (when the example has its mesh) and
+        ``"group_scores"`` (when a bone-side was tested).
     """
     from . import plotting
 
@@ -308,7 +313,36 @@ def make_figures(result: StudyResult) -> dict:
     if shown.mesh is not None and shown.n_eigs >= 5:
         figures["eigenfunctions"] = plotting.plot_eigenfunctions(
             shown, (1, 2, 3, 4), title=_label(result, shown_row))
+    descriptor, panels = _group_score_panels(result)
+    if panels:
+        name = DESCRIPTORS[descriptor]
+        figures["group_scores"] = plotting.plot_group_scores(
+            panels, axis_labels=(f"{name} PC 1", f"{name} PC 2"),
+            legend_title=result.parameters["group_column"])
     return figures
+
+
+def _group_score_panels(result: StudyResult) -> tuple[str, list]:
+    """The first descriptor's (GSGW's when present) two leading whitened principal
+    components of each tested bone-side, with the group labels and the permutation p."""
+    from ..stats import RankCappedPCA
+
+    descriptor = "gsgw" if "gsgw" in result.features else next(iter(result.features))
+    group = result.parameters["group_column"]
+    tested = result.results.query("descriptor == @descriptor").dropna(subset="permutation_p")
+    panels = []
+    for side in result.sides:
+        for bone in ordered_bones(tested.loc[tested["side"] == side, "bone"]):
+            rows = _rows(result, side=side, bone=bone)
+            pca = RankCappedPCA(n_components=2).fit(result.features[descriptor][rows])
+            if pca.n_components_ < 2:
+                continue
+            p = tested.query("side == @side and bone == @bone")["permutation_p"].iloc[0]
+            panels.append((f"{bone_label(bone)} ({side_label(side).lower()})\n"
+                           f"permutation p = {format_pvalue(p)}",
+                           pca.transform(result.features[descriptor][rows]),
+                           result.meta[group].to_numpy()[rows]))
+    return descriptor, panels
 
 
 # --------------------------------------------------------------------------- writers
