@@ -15,6 +15,7 @@ as the reference, the treatment coding of ``C(column)`` in a formula.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import pandas as pd
@@ -28,24 +29,77 @@ WHOLE_DATA_HINT = ("under cross-validation, score the test on the whole cohort w
 
 
 def encode_groups(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sorted classes, integer codes (n,) and group counts of the labels ``y``."""
-    classes, codes, counts = np.unique(np.asarray(y), return_inverse=True, return_counts=True)
+    """Sorted classes, integer codes (n,) and group counts of the labels ``y``.
+
+    Raises a ``ValueError`` naming the types when the labels cannot be sorted (e.g. a mix
+    of strings and integers in an object array).
+    """
+    values = np.asarray(y)
+    try:
+        classes, codes, counts = np.unique(values, return_inverse=True, return_counts=True)
+    except TypeError as exc:
+        types = sorted({type(label).__name__ for label in values.ravel()})
+        raise ValueError(f"the group labels y mix types that cannot be sorted ({types}); "
+                         f"convert them to one type, e.g. y.astype(str)") from exc
     return classes, codes.ravel(), counts
 
 
+def check_labels(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`encode_groups` after checking for missing labels (NaN, None, ``pd.NA``), which
+    are a ``ValueError`` that names their rows."""
+    missing = np.flatnonzero(pd.isna(pd.Series(np.asarray(y, dtype=object).ravel(),
+                                               dtype=object)).to_numpy())
+    if len(missing):
+        raise ValueError(f"y contains missing group labels (NaN/None) at rows "
+                         f"{missing[:10].tolist()}; drop those samples first")
+    return encode_groups(y)
+
+
 def check_groups(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`encode_groups` after checking: no missing labels, >= 2 groups of >= 2 members."""
-    if pd.isna(pd.Series(y, dtype=object)).any():
-        raise ValueError("y contains missing group labels (NaN/None)")
-    classes, codes, counts = encode_groups(y)
+    """:func:`check_labels`, then at least two groups of at least two members each."""
+    classes, codes, counts = check_labels(y)
     if len(classes) < 2:
         raise ValueError(f"a group test needs at least two groups; y has only "
-                         f"{len(classes)}: {list(classes)} ({WHOLE_DATA_HINT})")
+                         f"{len(classes)}: {classes.tolist()} ({WHOLE_DATA_HINT})")
     singletons = classes[counts < 2]
     if len(singletons):
         raise ValueError(f"every group needs at least two members; group(s) "
-                         f"{list(singletons)} have only one ({WHOLE_DATA_HINT})")
+                         f"{singletons.tolist()} have only one ({WHOLE_DATA_HINT})")
     return classes, codes, counts
+
+
+def _meaningful_index(data):
+    """The index of a pandas object unless it is the default ``RangeIndex(0, n)``."""
+    if not isinstance(data, (pd.DataFrame, pd.Series)):
+        return None
+    index = data.index
+    if isinstance(index, pd.RangeIndex) and index.start == 0 and index.step == 1:
+        return None
+    return index
+
+
+def check_same_index(**data) -> None:
+    """Raise when pandas inputs carry different row indexes (rows are matched by position).
+
+    ``data`` maps names (``X``, ``y``, ``covariates``) to the caller's inputs. Inputs that are
+    not pandas objects, or have the default ``RangeIndex(0, n)``, carry no row labels and
+    are skipped; any two of the others must have equal indexes (same labels, same order),
+    otherwise their rows would be paired by position with another sample's.
+    """
+    labelled = [(name, index) for name, value in data.items()
+                if (index := _meaningful_index(value)) is not None]
+    for (first, left), (second, right) in pairwise(labelled):
+        if len(left) != len(right) or left.equals(right):
+            continue  # a length mismatch is reported by the shape checks
+        differ = np.flatnonzero(left.to_numpy() != right.to_numpy())
+        if not len(differ):
+            continue
+        row = int(differ[0])
+        raise ValueError(
+            f"{first} and {second} have different row indexes (position {row}: {first} has "
+            f"{left[row]!r}, {second} has {right[row]!r}); rows are matched by position, so "
+            f"they would pair one sample's {second} with another's {first}. Align them first, "
+            f"e.g. {second}.loc[{first}.index], or drop the labels with .reset_index(drop=True)")
 
 
 @dataclass(frozen=True)
@@ -63,7 +117,7 @@ class Covariates:
 
 
 def _is_categorical(column: pd.Series) -> bool:
-    return (isinstance(column.dtype, pd.CategoricalDtype) or column.dtype == bool
+    return (isinstance(column.dtype, pd.CategoricalDtype) or pd.api.types.is_bool_dtype(column)
             or pd.api.types.is_object_dtype(column) or pd.api.types.is_string_dtype(column))
 
 

@@ -25,6 +25,8 @@ from .design import (
     Design,
     build_design,
     check_groups,
+    check_labels,
+    check_same_index,
     encode_covariates,
     model_formula,
 )
@@ -289,6 +291,9 @@ class GroupShapeTest(BaseEstimator):
         self : GroupShapeTest
         """
         check_params(self)
+        check_same_index(X=X, y=y, covariates=covariates)
+        if y is not None:  # missing or unsortable labels, before scikit-learn's checks
+            check_labels(y)
         X, y = validate_data(self, X, y, dtype=np.float64, ensure_min_samples=2)
         classes, codes, counts = check_groups(y)
         encoded = encode_covariates(covariates, len(codes))

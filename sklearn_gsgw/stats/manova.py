@@ -19,7 +19,14 @@ import pandas as pd
 from scipy import special
 from scipy import stats as sps
 
-from .design import Covariates, Design, build_design, check_groups, encode_covariates
+from .design import (
+    Covariates,
+    Design,
+    build_design,
+    check_groups,
+    check_same_index,
+    encode_covariates,
+)
 from .permutation import chunk_size
 
 STATISTICS = ("wilks", "pillai", "hotelling-lawley", "roy")
@@ -185,6 +192,7 @@ def permuted_statistics(X, y, permutations, covariates=None) -> pd.DataFrame:
     DataFrame of shape (n_permutations, 4)
         Columns ``"wilks"``, ``"pillai"``, ``"hotelling-lawley"``, ``"roy"``.
     """
+    check_same_index(X=X, y=y, covariates=covariates)
     X = np.asarray(X, dtype=np.float64)
     permutations = np.atleast_2d(np.asarray(permutations, dtype=np.intp))
     _, codes, counts = check_groups(y)
