@@ -7,6 +7,7 @@ The maths (models, permutation schemes, p-value floors) is in ``docs/stats.md``.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from itertools import combinations
 from numbers import Integral
@@ -225,7 +226,9 @@ class GroupShapeTest(BaseEstimator):
         The encoded columns (categorical ones one-hot, e.g. ``"site[T.B]"``).
     pairwise_ : DataFrame or None
         Three or more groups: every pair, columns ``group_1, group_2, n_1, n_2, statistic,
-        permutation_pvalue, holm_pvalue`` (same test and covariates as the omnibus test);
+        permutation_pvalue, holm_pvalue`` (same test and covariates as the omnibus test;
+        Holm over the pairs tested). A pair on which the test cannot run (too few samples
+        for the features) has NaN in the last three columns and raises a ``UserWarning``.
         None for two groups.
     classes_ : ndarray of shape (n_groups,)
         Sorted group labels.
@@ -361,34 +364,45 @@ class GroupShapeTest(BaseEstimator):
                                          else self.permutation_pvalues_[self.statistic])
 
     def _pairwise(self, data, codes, classes, covariates: Covariates, rng) -> pd.DataFrame:
-        """Every pair of groups, tested like the omnibus test on those groups' samples."""
+        """Every pair of groups, tested like the omnibus test on those groups' samples.
+
+        A pair on which the test cannot run (e.g. too few samples for its features) gets a
+        NaN statistic and p-value and a ``UserWarning`` naming the pair and the reason; Holm's
+        correction then runs over the pairs that were tested.
+        """
         rows = []
         for first, second in combinations(range(len(classes)), 2):
             rows_idx = np.flatnonzero((codes == first) | (codes == second))
             sub_codes = (codes[rows_idx] == second).astype(np.intp)
             counts = np.bincount(sub_codes, minlength=2)
-            sub_cov = Covariates(covariates.matrix[rows_idx], covariates.names,
-                                 covariates.columns)
-            pair = f"{classes[first]!r} vs {classes[second]!r}"
+            labels = classes[[first, second]].tolist()
             try:
-                design = build_design(sub_codes, 2, sub_cov, strict=False)
-                if self.test == "manova":
-                    self._check_features(data[rows_idx], design, 2)
-                    outcome = _manova_test(data[rows_idx], sub_codes, counts, sub_cov, design,
-                                           self.statistic, self.n_permutations, rng)
-                    name = self.statistic
-                else:
-                    outcome = _permanova_test(data[np.ix_(rows_idx, rows_idx)], sub_codes,
-                                              counts, design, self.n_permutations, rng,
-                                              labels_only=sub_cov.n_columns == 0)
-                    name = PSEUDO_F
+                statistic, pvalue = self._pair_test(data, rows_idx, sub_codes, counts,
+                                                    covariates, rng)
             except ValueError as exc:
-                raise ValueError(f"pairwise test {pair}: {exc}") from exc
-            rows.append([classes[first], classes[second], int(counts[0]), int(counts[1]),
-                         outcome.observed[name], outcome.pvalues[name]])
+                warnings.warn(f"pairwise test {labels[0]!r} vs {labels[1]!r} could not run and "
+                              f"is reported as NaN: {exc}", UserWarning, stacklevel=3)
+                statistic, pvalue = math.nan, math.nan
+            rows.append([*labels, int(counts[0]), int(counts[1]), statistic, pvalue])
         table = pd.DataFrame(rows, columns=PAIRWISE_COLUMNS[:-1])
         table["holm_pvalue"] = holm(table["permutation_pvalue"].to_numpy())
         return table
+
+    def _pair_test(self, data, rows_idx, sub_codes, counts, covariates: Covariates, rng):
+        """(statistic, permutation p) of the omnibus test on the samples ``rows_idx``."""
+        sub_cov = Covariates(covariates.matrix[rows_idx], covariates.names, covariates.columns)
+        design = build_design(sub_codes, 2, sub_cov, strict=False)
+        if self.test == "manova":
+            self._check_features(data[rows_idx], design, 2)
+            outcome = _manova_test(data[rows_idx], sub_codes, counts, sub_cov, design,
+                                   self.statistic, self.n_permutations, rng)
+            name = self.statistic
+        else:
+            outcome = _permanova_test(data[np.ix_(rows_idx, rows_idx)], sub_codes, counts,
+                                      design, self.n_permutations, rng,
+                                      labels_only=sub_cov.n_columns == 0)
+            name = PSEUDO_F
+        return outcome.observed[name], outcome.pvalues[name]
 
     def _check_features(self, X, design: Design, n_groups):
         names = getattr(self, "feature_names_in_", None)
