@@ -130,3 +130,32 @@ def test_pairwise_tests_that_run_raise_no_warning():
         warnings.simplefilter("error")
         pairs = GroupShapeTest(n_permutations=19, random_state=0).fit(X, y).pairwise_
     assert pairs["permutation_pvalue"].notna().all()
+
+
+# -- effect size with an infinite permuted pseudo-F ------------------------------------------
+
+def test_z_is_nan_without_runtime_warnings_when_a_relabeling_has_infinite_pseudo_f():
+    # two groups without within-group spread: the observed and the swapped labeling have
+    # SS_resid = 0 up to rounding, so some permuted pseudo-F are +inf
+    X = np.repeat([[0.0, 0.0], [1.0, 1.0]], 4, axis=0)
+    y = np.repeat(["a", "b"], 4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        test = GroupShapeTest(test="permanova", n_permutations=50, random_state=0).fit(X, y)
+    assert np.isinf(test.null_distribution_).any()
+    assert np.isnan(test.z_)
+    # the p-value is unaffected: the +inf relabelings count as at least as extreme
+    k = np.count_nonzero(test.null_distribution_ >= test.statistic_ * (1 - 1e-9))
+    assert test.permutation_pvalue_ == pytest.approx((1 + k) / 51, rel=1e-12)
+
+
+def test_infinite_observed_pseudo_f_counts_its_ties_and_keeps_the_floor():
+    # distances exactly 0 within and 2 between two groups of two: SS_resid = 0, F = +inf for
+    # the observed labeling and its swap; the 6 labelings are enumerated, so p = 2/6
+    y = np.repeat(["a", "b"], 2)
+    D = 2.0 * (y[:, None] != y[None, :])
+    test = GroupShapeTest(test="permanova", metric="precomputed", n_permutations=1000).fit(D, y)
+    assert test.exact_ and test.n_permutations_ == 6
+    assert np.isinf(test.statistic_) and np.isinf(test.null_distribution_).sum() == 2
+    assert test.permutation_pvalue_ == pytest.approx(2 / 6, rel=1e-12)
+    assert test.log10_pvalue_ == pytest.approx(np.log10(2 / 6), rel=1e-12)

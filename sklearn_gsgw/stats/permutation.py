@@ -170,8 +170,12 @@ def chunk_size(n_samples: int, width: int) -> int:
 
 
 def count_as_extreme(null: np.ndarray, observed: float, smaller_is_extreme: bool) -> int:
-    """#{null statistics at least as extreme as observed}, ties within ``TIE_RTOL`` counted."""
-    slack = TIE_RTOL * abs(observed)
+    """#{null statistics at least as extreme as observed}, ties within ``TIE_RTOL`` counted.
+
+    An infinite observed statistic (a pseudo-F with zero residual sum of squares) ties with
+    the infinite null values only.
+    """
+    slack = TIE_RTOL * abs(observed) if math.isfinite(observed) else 0.0
     if smaller_is_extreme:
         return int(np.count_nonzero(null <= observed + slack))
     return int(np.count_nonzero(null >= observed - slack))
@@ -188,9 +192,11 @@ def standardized_effect(null: np.ndarray, observed: float, smaller_is_extreme: b
     """RRPP's Z, ``(s - mean(null)) / sd(null)``, signed so that positive = beyond the null.
 
     For Wilks' lambda (small = strong) the sign is flipped, ``(mean(null) - s) / sd(null)``.
-    NaN with fewer than two null values; 0 when the null is constant and equals s.
+    NaN with fewer than two null values or with non-finite ones (an infinite pseudo-F of a
+    relabeling whose residual sum of squares is zero: mean and sd are then undefined); 0
+    when the null is constant and equals s.
     """
-    if len(null) < 2:
+    if len(null) < 2 or not np.all(np.isfinite(null)):
         return float("nan")
     sign = -1.0 if smaller_is_extreme else 1.0
     spread = float(np.std(null, ddof=1))
