@@ -122,7 +122,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         self
         """
         check_params(self)
-        self._fit(X)
+        self._fit_or_reset(X)
         return self
 
     def fit_transform(self, X, y=None):
@@ -133,7 +133,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         ndarray of shape (n_shapes, ``n_features_out_``)
         """
         check_params(self)
-        return self._output(self._fit(X))
+        return self._output(self._fit_or_reset(X))
 
     def transform(self, X):
         """Describe each shape of ``X``.
@@ -174,6 +174,26 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         return tags
 
     # -- internals ------------------------------------------------------------------------
+    def _fit_or_reset(self, X) -> list:
+        """:meth:`_fit`, leaving the descriptor unfitted when it raises.
+
+        ``_fit`` sets ``n_eigs_`` before it learns the grids and sizes, so a fit that
+        fails half-way would otherwise leave a mix of the new ``n_eigs_`` with the
+        attributes of an earlier fit (or none), which ``transform`` would use without
+        a ``NotFittedError``, returning columns that disagree with ``n_features_out_``.
+        """
+        try:
+            return self._fit(X)
+        except BaseException:
+            self._clear_fitted()
+            raise
+
+    def _clear_fitted(self) -> None:
+        """Delete the learned attributes (``name_``) and the parameters of the last fit."""
+        for name in list(vars(self)):
+            if (name.endswith("_") and not name.startswith("_")) or name == "_fitted_params":
+                delattr(self, name)
+
     def _fit(self, X) -> list:
         items = self._items(X)
         if _all_spectra(items):

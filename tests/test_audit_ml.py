@@ -1,0 +1,81 @@
+"""Audit of the machine-learning workflows on the descriptors.
+
+Each test reproduces a problem found by using the descriptors the way a notebook does
+(pipelines, grid searches, refits, meshes in other units) and pins the fixed behaviour.
+"""
+
+import pytest
+from sklearn.exceptions import NotFittedError
+
+from sklearn_gsgw.datasets import make_icosphere
+from sklearn_gsgw.descriptors import (
+    HKS,
+    SIHKS,
+    WKS,
+    CShapeDNA,
+    GPSEmbedding,
+    GSGWTransformer,
+    ShapeDNA,
+)
+from sklearn_gsgw.spectrum import Spectrum, compute_spectrum
+
+N_EIGS = 31
+
+
+@pytest.fixture(scope="module")
+def ellipsoids():
+    """Three ellipsoids (642 vertices, 31 pairs): a small population."""
+    mesh = make_icosphere(3)
+    return [compute_spectrum(mesh.with_vertices(mesh.vertices * axes), N_EIGS)
+            for axes in ([1.0, 0.8, 0.6], [1.0, 0.75, 0.6], [1.0, 0.8, 0.55])]
+
+
+def scaled(spectrum, s):
+    """Exact spectrum of the surface scaled by s: lambda / s**2, phi / s, a s**2."""
+    mesh = spectrum.mesh.with_vertices(spectrum.mesh.vertices * s)
+    return Spectrum(spectrum.eigenvalues / s**2, spectrum.eigenvectors / s,
+                    spectrum.vertex_areas * s**2, f"scaled{s:g}", mesh)
+
+
+# -- a failed fit leaves the descriptor unfitted ------------------------------------------------
+def test_failed_first_fit_leaves_descriptor_unfitted(ellipsoids):
+    short = [s.truncate(15) for s in ellipsoids]  # 14 values: 8 DFT frequencies < 10
+    descriptor = CShapeDNA(n_frequencies=10)
+    with pytest.raises(ValueError, match="n_frequencies=10 exceeds"):
+        descriptor.fit(short)
+    # before: n_eigs_ was left set, transform returned 8 columns for 10 names
+    with pytest.raises(NotFittedError):
+        descriptor.transform(short)
+    with pytest.raises(NotFittedError):
+        descriptor.get_feature_names_out()
+    assert not [name for name in vars(descriptor) if name.endswith("_")]
+
+
+@pytest.mark.parametrize("method", ["fit", "fit_transform"])
+def test_failed_refit_does_not_mix_two_fits(ellipsoids, method):
+    descriptor = CShapeDNA(n_frequencies=10).fit(ellipsoids)
+    assert descriptor.transform(ellipsoids).shape == (3, 10)
+    short = [s.truncate(15) for s in ellipsoids]
+    with pytest.raises(ValueError, match="n_frequencies=10 exceeds"):
+        getattr(descriptor, method)(short)
+    # before: n_eigs_ = 15 of the failed fit with the grid of the first one: (3, 8) silently
+    with pytest.raises(NotFittedError):
+        descriptor.transform(ellipsoids)
+
+
+@pytest.mark.parametrize("descriptor", [GSGWTransformer(resolution=3), GPSEmbedding(),
+                                        ShapeDNA(), HKS(n_times=4), WKS(n_energies=4),
+                                        SIHKS(n_frequencies=2)])
+def test_failed_refit_on_disconnected_spectrum_leaves_unfitted(ellipsoids, descriptor):
+    descriptor.fit(ellipsoids)
+    bad = ellipsoids[0]
+    values = bad.eigenvalues.copy()
+    values[1] = 0.0  # lambda_2 = 0: a "disconnected" surface
+    broken = Spectrum(values, bad.eigenvectors, bad.vertex_areas, "broken", bad.mesh)
+    try:
+        descriptor.fit([broken.truncate(10)] + ellipsoids[1:])
+    except ValueError:
+        with pytest.raises(NotFittedError):
+            descriptor.transform(ellipsoids)
+    else:  # this descriptor accepts it: then it is fully refitted on 10 pairs
+        assert descriptor.n_eigs_ == 10
