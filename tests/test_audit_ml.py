@@ -1,9 +1,12 @@
-"""Audit of the machine-learning workflows on the descriptors.
+"""Audit of the machine-learning workflows on the descriptors: failed fits, SIHKS grids.
 
 Each test reproduces a problem found by using the descriptors the way a notebook does
 (pipelines, grid searches, refits, meshes in other units) and pins the fixed behaviour.
 """
 
+import warnings
+
+import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
@@ -16,6 +19,7 @@ from sklearn_gsgw.descriptors import (
     GPSEmbedding,
     GSGWTransformer,
     ShapeDNA,
+    SIHKSRangeWarning,
 )
 from sklearn_gsgw.spectrum import Spectrum, compute_spectrum
 
@@ -79,3 +83,52 @@ def test_failed_refit_on_disconnected_spectrum_leaves_unfitted(ellipsoids, descr
             descriptor.transform(ellipsoids)
     else:  # this descriptor accepts it: then it is fully refitted on 10 pairs
         assert descriptor.n_eigs_ == 10
+
+
+# -- SIHKS: grids that do not fit ---------------------------------------------------------------
+def test_sihks_warns_for_shapes_off_its_grid(ellipsoids):
+    sihks = SIHKS().fit(ellipsoids)
+    base = sihks.transform(ellipsoids[:1])[0]
+    # inside the margin: no warning, and scale invariant to the tolerance documented
+    for s in (0.5, 2.0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", SIHKSRangeWarning)
+            x = sihks.transform([scaled(ellipsoids[0], s)])[0]
+        np.testing.assert_allclose(x, base, rtol=2e-3)
+    # a mesh in metres among millimetres (s = 1e-3): before, silently off by ~100%
+    with pytest.warns(SIHKSRangeWarning, match=r"scaled0.001 \(lambda_max t_first"):
+        far = sihks.transform([scaled(ellipsoids[0], 1e-3)])[0]
+    assert np.max(np.abs(far - base)) / np.max(np.abs(base)) > 0.1  # the warning is warranted
+    with pytest.warns(SIHKSRangeWarning, match="scaled100"):
+        sihks.transform([scaled(ellipsoids[0], 100.0)])
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"alpha": 1 + 1e-12}, "tau grid of 2.*samples"),  # before: MemoryError of 1.9 PiB
+    ({"tau_step": 1e-6}, "raise alpha or tau_step"),
+    ({"taus": np.arange(0.0, 2000.0)}, "overflow or underflow"),  # before: "non-finite values"
+    ({"taus": np.arange(-2000.0, 0.0)}, "overflow or underflow"),  # before: a constant signal
+    ({"taus": np.arange(0.0, 100000.0) / 1e4}, "more than 65536"),
+])
+def test_sihks_refuses_grids_out_of_range(ellipsoids, params, message):
+    with pytest.raises(ValueError, match=message):
+        SIHKS(**params).fit(ellipsoids)
+
+
+def test_sihks_long_grid_is_blocked_by_memory_not_vertices(ellipsoids, monkeypatch):
+    """A long grid is processed in fewer vertices per block (same result)."""
+    from sklearn_gsgw.descriptors import heat
+
+    sihks = SIHKS(tau_step=1 / 64).fit(ellipsoids)
+    expected = sihks.transform(ellipsoids)
+    seen = []
+    original = SIHKS._vertex_sihks
+
+    def spy(self, eigenvectors, heat_matrix):
+        seen.append(eigenvectors.shape[0] * heat_matrix.shape[1])
+        return original(self, eigenvectors, heat_matrix)
+
+    monkeypatch.setattr(SIHKS, "_vertex_sihks", spy)
+    monkeypatch.setattr(heat, "_BLOCK_FLOATS", 50_000)
+    np.testing.assert_allclose(sihks.transform(ellipsoids), expected, rtol=1e-12)
+    assert max(seen) <= 50_000

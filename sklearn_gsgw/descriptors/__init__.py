@@ -16,7 +16,7 @@ from . import kernels
 from ._base import SpectralDescriptor
 from .gps import GPSEmbedding
 from .gsgw import RESOLUTION_WARNING_FACTOR, GSGWTransformer, MixedResolutionWarning
-from .heat import HKS, SIHKS
+from .heat import HKS, SIHKS, SIHKSRangeWarning
 from .shapedna import CShapeDNA, ShapeDNA
 from .wave import WKS
 
@@ -28,6 +28,7 @@ __all__ = [
     "MixedResolutionWarning",
     "RESOLUTION_WARNING_FACTOR",
     "SIHKS",
+    "SIHKSRangeWarning",
     "ShapeDNA",
     "SpectralDescriptor",
     "WKS",

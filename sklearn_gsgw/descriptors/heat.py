@@ -15,6 +15,7 @@ from numbers import Integral, Real
 import numpy as np
 
 from .._params import Interval
+from .._warnings import warn
 from ._base import (
     SpectralDescriptor,
     fixed_grid,
@@ -22,10 +23,33 @@ from ._base import (
     shape_name,
 )
 
-__all__ = ["HKS", "SIHKS"]
+__all__ = ["HKS", "SIHKS", "SIHKSRangeWarning", "SIHKS_MAX_TAUS"]
 
 _LN10 = float(np.log(10.0))
-_CHUNK = 4096  # vertices per block in SIHKS (bounds memory at ~4096 x n_taus floats)
+_CHUNK = 4096  # at most this many vertices per block in SIHKS
+_BLOCK_FLOATS = 2**21  # and at most ~this many floats per block temporary (16 MiB)
+
+#: Longest tau grid SIHKS accepts (the learned default has about 400 samples).
+SIHKS_MAX_TAUS = 2**16
+
+#: SIHKS is shift invariant for a shape when its heat signal is flat at both ends of the
+#: grid: ``lambda_max t_first <= SIHKS_EARLY`` and ``lambda_2 t_last >= SIHKS_LATE``.
+SIHKS_EARLY = 1e-2
+SIHKS_LATE = 10.0
+
+
+class SIHKSRangeWarning(UserWarning):
+    """A shape's heat signal does not fit in the SIHKS ``tau`` grid learned in ``fit``.
+
+    Scaling a shape by ``s`` shifts its signal by ``2 log_alpha s`` along the grid;
+    the descriptor is scale invariant only while the signal stays flat at both ends,
+    ``lambda_max t_first <= 1e-2`` and ``lambda_2 t_last >= 10`` (``t = alpha**tau``,
+    the shape's own ``lambda_2`` and ``lambda_max``). The learned grid leaves a margin
+    of about 10x in ``lambda`` (3x in length) on both sides of the training medians;
+    a shape beyond it (e.g. a mesh in metres among meshes in millimetres) gets a
+    descriptor that is off by up to 100%. Measured on a lunate of 400 vertices: 2e-3
+    relative at the edge of the margin, 0.15 at 10x beyond it.
+    """
 
 
 class HKS(SpectralDescriptor):
@@ -117,6 +141,20 @@ class SIHKS(SpectralDescriptor):
     taus_ : ndarray of shape (n_taus,)
     n_eigs_, n_features_out_, spectrum_
 
+    Warns
+    -----
+    SIHKSRangeWarning
+        In ``transform`` (and ``fit_transform``), naming the shapes whose heat signal
+        is not flat at both ends of ``taus_`` (``lambda_max t_first > 1e-2`` or
+        ``lambda_2 t_last < 10``, ``t = alpha**tau``): their descriptor is not scale
+        invariant.
+
+    Raises
+    ------
+    ValueError
+        In ``fit``, for a grid of more than :data:`SIHKS_MAX_TAUS` samples or whose
+        times ``alpha**tau`` over- or underflow float64.
+
     Notes
     -----
     Unlike the other global descriptors, SIHKS has no ``O(k)`` summary per shape
@@ -153,8 +191,9 @@ class SIHKS(SpectralDescriptor):
             log_alpha = np.log(self.alpha)
             start = np.log(1e-4 / lambda_max) / log_alpha
             stop = np.log(100.0 / lambda_2) / log_alpha
-            n_steps = int(np.ceil((stop - start) / self.tau_step))
+            n_steps = _grid_steps(start, stop, self.tau_step, self.alpha)
             taus = start + self.tau_step * np.arange(n_steps + 1)
+        _check_times(taus, self.alpha)
         n_distinct = (taus.shape[0] - 1) // 2 + 1
         if taus.shape[0] < 3 or self.n_frequencies > n_distinct:
             raise ValueError(
@@ -178,13 +217,38 @@ class SIHKS(SpectralDescriptor):
         )
 
     def _describe(self, spectra):
+        self._warn_if_off_grid(spectra)
         return np.vstack([self._global(s) for s in spectra])
+
+    def _warn_if_off_grid(self, spectra) -> None:
+        """:class:`SIHKSRangeWarning` naming the shapes whose signal is not flat at the
+        grid ends (``lambda_max t_first > SIHKS_EARLY`` or ``lambda_2 t_last < SIHKS_LATE``)."""
+        first, last = self.alpha ** self.taus_[0], self.alpha ** self.taus_[-1]
+        off = [(shape_name(s, i), s.eigenvalues[-1] * first, s.eigenvalues[1] * last)
+               for i, s in enumerate(spectra)
+               if not (s.eigenvalues[-1] * first <= SIHKS_EARLY
+                       and s.eigenvalues[1] * last >= SIHKS_LATE)]
+        if not off:
+            return
+        listed = "; ".join(f"{name} (lambda_max t_first = {early:.3g}, lambda_2 t_last = "
+                           f"{late:.3g})" for name, early, late in off[:5])
+        more = f" and {len(off) - 5} more" if len(off) > 5 else ""
+        warn(
+            f"SIHKS: {len(off)} shape(s) have a heat signal that does not fit in the tau grid "
+            f"(needs lambda_max t_first <= {SIHKS_EARLY:g} and lambda_2 t_last >= "
+            f"{SIHKS_LATE:g}): {listed}{more}. Their descriptors are not scale invariant "
+            "and can be off by up to 100%; are they at another scale or in other units than "
+            "the training shapes? Rescale them, fit on them, pass taus that cover them, or use "
+            "LBOSpectrum(normalize_area=True)",
+            SIHKSRangeWarning,
+        )
 
     def _global(self, spectrum) -> np.ndarray:
         heat = np.exp(-np.outer(spectrum.eigenvalues, self.alpha ** self.taus_))  # (k, T)
         total = np.zeros(self.n_frequencies)
-        for start in range(0, spectrum.n_vertices, _CHUNK):
-            block = slice(start, start + _CHUNK)
+        rows = max(1, min(_CHUNK, _BLOCK_FLOATS // self.taus_.shape[0]))
+        for start in range(0, spectrum.n_vertices, rows):
+            block = slice(start, start + rows)
             total += spectrum.vertex_areas[block] @ self._vertex_sihks(
                 spectrum.eigenvectors[block], heat)
         return total / spectrum.total_area
@@ -193,3 +257,32 @@ class SIHKS(SpectralDescriptor):
         with np.errstate(divide="ignore", invalid="ignore"):
             log_h = np.log(np.square(eigenvectors) @ heat)
         return np.abs(np.fft.rfft(np.diff(log_h, axis=1), axis=1))[:, : self.n_frequencies]
+
+
+def _grid_steps(start: float, stop: float, tau_step: float, alpha: float) -> int:
+    """Number of steps of the learned grid, refused beyond :data:`SIHKS_MAX_TAUS`."""
+    n_steps = np.ceil((stop - start) / tau_step)
+    if not n_steps < SIHKS_MAX_TAUS:
+        raise ValueError(
+            f"SIHKS: alpha={alpha!r} and tau_step={tau_step!r} give a tau grid of {n_steps:.3g} "
+            f"samples from {start:.4g} to {stop:.4g} (at most {SIHKS_MAX_TAUS}); raise alpha "
+            "or tau_step (Bronstein & Kokkinos: alpha=2, tau_step=1/16)"
+        )
+    return int(n_steps)
+
+
+def _check_times(taus: np.ndarray, alpha: float) -> None:
+    """The tau grid must be at most :data:`SIHKS_MAX_TAUS` long and its times
+    ``alpha**tau`` finite and positive (no over- or underflow)."""
+    if taus.shape[0] > SIHKS_MAX_TAUS:
+        raise ValueError(f"SIHKS: the tau grid has {taus.shape[0]} samples, more than "
+                         f"{SIHKS_MAX_TAUS}; use a coarser or shorter one")
+    with np.errstate(over="ignore", under="ignore"):
+        times = np.power(float(alpha), taus[[0, -1]])
+    if not (np.all(np.isfinite(times)) and np.all(times > 0)):
+        raise ValueError(
+            f"SIHKS: the times alpha**tau of the tau grid [{taus[0]:.4g}, {taus[-1]:.4g}] "
+            f"with alpha={alpha!r} are {times[0]:.3g} .. {times[-1]:.3g}, outside float64 "
+            "(overflow or underflow); use a tau grid inside about "
+            f"[{-1000 / np.log2(alpha):.4g}, {1000 / np.log2(alpha):.4g}]"
+        )
