@@ -132,3 +132,44 @@ def test_sihks_long_grid_is_blocked_by_memory_not_vertices(ellipsoids, monkeypat
     monkeypatch.setattr(heat, "_BLOCK_FLOATS", 50_000)
     np.testing.assert_allclose(sihks.transform(ellipsoids), expected, rtol=1e-12)
     assert max(seen) <= 50_000
+
+
+# -- the cost of a search over the eigenvalue count (docs/sklearn.md) ---------------------------
+def _count_solves(monkeypatch):
+    import sklearn_gsgw.spectrum as spectrum_module
+
+    calls = []
+    original = spectrum_module.solve_eigenpairs
+
+    def counting(*args, **kwargs):
+        calls.append(args[2])  # n_eigs
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(spectrum_module, "solve_eigenpairs", counting)
+    return calls
+
+
+@pytest.mark.parametrize("swept, expected", [("gsgw__n_eigs", [16] * 6),
+                                             ("spectrum__n_eigs", [6, 11, 16] * 6)])
+def test_grid_over_the_eigenvalue_count_costs_what_the_docs_say(monkeypatch, swept, expected):
+    """6 meshes: sweeping the descriptor's n_eigs solves each once, as the hand-made loop
+    (compute 16 pairs once, truncate); sweeping LBOSpectrum's solves each once per value."""
+    from sklearn.decomposition import PCA
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.model_selection import GridSearchCV, GroupKFold
+    from sklearn.pipeline import Pipeline
+
+    from sklearn_gsgw.spectrum import LBOSpectrum
+
+    base = make_icosphere(2)
+    rng = np.random.default_rng(0)
+    meshes = [base.with_vertices(base.vertices * [1.0, 0.8 + 0.1 * (i % 2), 0.6]
+                                 + 0.01 * rng.standard_normal(base.vertices.shape))
+              for i in range(6)]
+    y, groups = np.arange(6) % 2, np.repeat([0, 1, 2], 2)
+    calls = _count_solves(monkeypatch)
+    pipe = Pipeline([("spectrum", LBOSpectrum(n_eigs=16)), ("gsgw", GSGWTransformer()),
+                     ("pca", PCA(n_components=2)), ("lr", LogisticRegression())])
+    grid = {swept: [6, 11, 16], "gsgw__resolution": [2, 3]}
+    GridSearchCV(pipe, grid, cv=GroupKFold(3)).fit(meshes, y, groups=groups)
+    assert sorted(calls) == sorted(expected)
