@@ -173,3 +173,15 @@ def test_grid_over_the_eigenvalue_count_costs_what_the_docs_say(monkeypatch, swe
     grid = {swept: [6, 11, 16], "gsgw__resolution": [2, 3]}
     GridSearchCV(pipe, grid, cv=GroupKFold(3)).fit(meshes, y, groups=groups)
     assert sorted(calls) == sorted(expected)
+
+
+# -- WKS with extreme widths ---------------------------------------------------------------------
+def test_wks_extreme_sigma_gives_the_limits(ellipsoids):
+    """sigma_factor = 1e300: flat filters, the WKS is sum_{l>=2} c'_l = (k - 1) / A at every
+    energy (before: OverflowError of sigma**2); 1e-300: all filters ~0 off e_l."""
+    wide = WKS(n_energies=5, sigma_factor=1e300).fit_transform(ellipsoids)
+    areas = np.array([s.total_area for s in ellipsoids])
+    np.testing.assert_allclose(wide, np.repeat(((N_EIGS - 1) / areas)[:, None], 5, axis=1),
+                               rtol=1e-10)
+    narrow = WKS(n_energies=5, sigma_factor=1e-300).fit_transform(ellipsoids)
+    assert np.all(np.isfinite(narrow)) and np.all(narrow >= 0)

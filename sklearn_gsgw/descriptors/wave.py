@@ -105,7 +105,17 @@ class WKS(SpectralDescriptor):
         for position, spectrum in enumerate(spectra):
             check_connected(spectrum, position, "WKS")
             log_lambda = np.log(spectrum.eigenvalues[1:])
-            weights = np.exp(-np.square(self.energies_[:, None] - log_lambda[None, :])
-                             / (2.0 * self.sigma_**2))
+            weights = _gaussian_weights(self.energies_, log_lambda, self.sigma_)
             rows.append(weights @ spectrum.area_moments[1:] / spectrum.total_area)
         return np.vstack(rows)
+
+
+def _gaussian_weights(energies: np.ndarray, log_lambda: np.ndarray, sigma: float) -> np.ndarray:
+    """``w_l(e) = exp(-((e - e_l) / sigma)**2 / 2)``, shape (n_energies, k - 1).
+
+    Written with ``(e - e_l) / sigma`` rather than ``sigma**2``, which overflows (an
+    ``OverflowError`` of Python floats) for ``sigma`` beyond ~1e154; the limits are
+    correct: ``w -> 1`` as ``sigma -> inf``, ``w -> 0`` off ``e_l`` as ``sigma -> 0``.
+    """
+    with np.errstate(over="ignore", under="ignore"):
+        return np.exp(-0.5 * np.square((energies[:, None] - log_lambda[None, :]) / sigma))
