@@ -277,6 +277,7 @@ def test_hks_grid_is_shared_not_re_derived_per_shape(sphere, ellipsoid):
         HKS(times=[-1.0, 1.0]).fit([sphere])
 
 
+@pytest.mark.filterwarnings("ignore::sklearn_gsgw.descriptors.SIHKSRangeWarning")  # 8 taus
 def test_fixed_grids_are_validated_copies(sphere):
     times, energies, taus = np.array([0.1, 1.0, 10.0]), np.array([0.5, 1.0, 2.0]), np.arange(8.0)
     hks = HKS(times=times).fit([sphere])
