@@ -421,7 +421,10 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     # transpose of a CSC matrix is a CSR view, so one conversion and one sum
     W = L.tocsr() + L.T
     W.data *= -0.5
-    a = np.asarray(igl.massmatrix(V, F, MASS_TYPES[mass]).diagonal(), dtype=np.float64)
+    if W.shape[0] < mesh.n_vertices:  # intrinsic Delaunay ends at the largest used index
+        W.resize((mesh.n_vertices, mesh.n_vertices))
+    a = _padded(np.asarray(igl.massmatrix(V, F, MASS_TYPES[mass]).diagonal(), dtype=np.float64),
+                mesh.n_vertices)
     if unit != 1.0:
         scaled = a * (unit * unit)
         if np.any((a > 0) & ~((scaled >= np.finfo(np.float64).tiny) & (scaled < np.inf))):
@@ -432,6 +435,13 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
             )
         a = scaled
     return W, a
+
+
+def _padded(a: np.ndarray, m: int) -> np.ndarray:
+    """``a`` with zeros appended up to length ``m``: libigl's mass matrix ends at the largest
+    vertex index a triangle uses, so trailing unreferenced vertices get area 0 (which the
+    solver refuses by name) instead of a shape mismatch with W."""
+    return a if a.shape[0] >= m else np.concatenate([a, np.zeros(m - a.shape[0])])
 
 
 def _coordinate_unit(vertices) -> float:
@@ -483,9 +493,16 @@ def compute_spectrum(
     Parameters
     ----------
     mesh : TriMesh
-        A valid mesh (see :func:`sklearn_gsgw.mesh.check_mesh`); used as is.
+        Used as is, never repaired: it is validated first
+        (:func:`sklearn_gsgw.mesh.validate_mesh`), and any defect that changes or breaks
+        the operators (zero-area or duplicate triangles, duplicate or unreferenced
+        vertices, non-manifold edges or vertices, corrupt data) raises a ValueError naming
+        the mesh; repair such a mesh first with ``check_mesh(mesh, on_invalid="repair")``
+        or use :class:`LBOSpectrum` with ``on_invalid="repair"``. Several connected
+        components are left to ``on_invalid``, and the orientation, on which the
+        operators do not depend, is not checked.
     n_eigs : int, default=31
-        Number of eigenpairs k, including ``lambda_1 = 0``.
+        Number of eigenpairs k, including ``lambda_1 = 0``, ``1 <= k <= m``.
     mass, laplacian : str
         Operators, see :func:`laplace_beltrami_operators`.
     normalize_area : bool, default=False
@@ -507,9 +524,42 @@ def compute_spectrum(
         ``vertex_areas`` (m,) and ``mesh`` (the area-normalized mesh when
         ``normalize_area``).
     """
+    if isinstance(n_eigs, bool) or not isinstance(n_eigs, Integral):
+        raise ValueError(f"{mesh.name}: n_eigs must be an int, got {n_eigs!r}")
+    _check_operator_defects(mesh)
     params = {"n_eigs": int(n_eigs), "mass": mass, "laplacian": laplacian,
               "normalize_area": bool(normalize_area), "solver": solver, "on_invalid": on_invalid}
     return _spectrum_of_mesh(mesh, params, memory=None)
+
+
+#: Problems of :func:`~sklearn_gsgw.mesh.validate_mesh` that :func:`compute_spectrum` lets
+#: through: several components (``on_invalid`` decides, from the zero eigenvalues) and the
+#: orientation (the cotangent weights and Voronoi areas do not depend on it).
+_ACCEPTED_AS_GIVEN = frozenset({"components", "inconsistent_orientation", "non_orientable"})
+
+
+def _check_operator_defects(mesh: TriMesh) -> None:
+    """Refuse a mesh whose defects change or break the Laplace-Beltrami operators.
+
+    A duplicate triangle doubles its cotangent weights and areas, a duplicated vertex
+    cuts the surface along a seam, a non-manifold edge or vertex glues sheets together,
+    and an unreferenced vertex has no area: each gives a wrong spectrum or an error
+    from deep inside libigl. The message names the mesh, each defect with its count,
+    and the way to repair it.
+    """
+    from .mesh import validate_mesh
+
+    problems = [p for p in validate_mesh(mesh).problems if p.kind not in _ACCEPTED_AS_GIVEN]
+    if not problems:
+        return
+    message = f"{mesh.name}: {', '.join(str(p) for p in problems)}"
+    if all(p.repairable for p in problems):
+        raise ValueError(message + "; compute_spectrum uses a mesh as given: repair it first "
+                         "with check_mesh(mesh, on_invalid='repair'), or use "
+                         "LBOSpectrum(on_invalid='repair')")
+    unfixable = ", ".join(p.kind.replace("_", " ") for p in problems if not p.repairable)
+    raise ValueError(message + f"; {unfixable} cannot be repaired automatically: fix the mesh "
+                     "where it was made (e.g. re-run the surface extraction)")
 
 
 def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = None,

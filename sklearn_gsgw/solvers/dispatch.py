@@ -135,7 +135,8 @@ def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") 
     if not np.all(np.isfinite(a)) or np.any(a <= 0):
         bad = int(np.count_nonzero(~(a > 0) | ~np.isfinite(a)))
         raise ValueError(f"{name}: the mass matrix has non-positive or non-finite vertex "
-                         f"areas at {bad} vertices (isolated or degenerate vertices)")
+                         f"areas at {bad} vertices (vertices used by no triangle, or only by "
+                         "zero-area ones); check_mesh(mesh, on_invalid='repair') removes them")
     area = float(a.sum())
     values, vectors, residuals, orthonormality, method = _solve_unit_area(
         W, a / area, k, solver, name)

@@ -1,0 +1,133 @@
+"""Audit of mesh geometry through the checks and the spectrum: defects that reach the
+operators, refusals that say what to do, and checks against truth (the analytic sphere,
+a dense generalized ``eigh``) under renumbering of the caller's vertices."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from sklearn_gsgw import LBOSpectrum, TriMesh, compute_spectrum, make_icosphere
+from sklearn_gsgw.solvers import solve_eigenpairs
+from sklearn_gsgw.spectrum import laplace_beltrami_operators
+
+SCALES = [1e-3, 1.0, 1e3]  # metres, millimetres, micrometres: the same bone
+
+
+def _sphere(subdivisions=2):
+    ico = make_icosphere(subdivisions)
+    return ico.vertices, ico.faces
+
+
+def _two_meshes(V1, F1, V2, F2):
+    return np.vstack([V1, V2]), np.vstack([F1, F2 + len(V1)])
+
+
+def _defective(kind):
+    V, F = _sphere()
+    if kind == "duplicate triangle":
+        return V, np.vstack([F, F[:1]])
+    if kind == "unreferenced vertex":  # the last vertex: libigl's mass matrix stops before it
+        return np.vstack([V, [[9.0, 9.0, 9.0]]]), F
+    if kind == "non-manifold edge":  # a fin on the first triangle's first edge
+        return np.vstack([V, [[2.0, 2.0, 2.0]]]), np.vstack([F, [[F[0, 0], F[0, 1], len(V)]]])
+    if kind == "non-manifold vertex":  # two spheres sharing vertex 0 (a bowtie)
+        other = 2 * V[0] - V[1:]  # the point reflection through vertex 0
+        return np.vstack([V, other]), np.vstack([F, np.where(F == 0, 0, F + len(V) - 1)])
+    raise AssertionError(kind)
+
+
+# ------------------------------------------------------------- compute_spectrum checks
+
+
+@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("kind, hint", [
+    ("duplicate triangle", "repair it first with check_mesh"),
+    ("unreferenced vertex", "repair it first with check_mesh"),
+    ("non-manifold edge", "cannot be repaired automatically"),
+    ("non-manifold vertex", "cannot be repaired automatically"),
+])
+def test_compute_spectrum_refuses_defects_that_change_the_operators(kind, hint, scale):
+    """Before, compute_spectrum solved these as given: a duplicate triangle gave
+    lambda_2 = 1.9957 instead of 2.0000 on a unit icosphere (its weights counted twice), a
+    fin or a bowtie gave a spectrum of glued sheets (lambda_2 = 0.34, 0.027), and a last
+    unreferenced vertex failed inside scipy with 'wrong b dimensions (162, 162)'."""
+    V, F = _defective(kind)
+    mesh = TriMesh(V * scale, F, "bone.vtk")
+    with pytest.raises(ValueError, match=rf"^bone\.vtk: 1 {kind}.*{hint}"):
+        compute_spectrum(mesh, 8)
+    with pytest.raises(ValueError, match=rf"^bone\.vtk: 1 {kind}"):  # the estimator agrees
+        LBOSpectrum(n_eigs=8, cache=False).transform([mesh])
+
+
+def test_compute_spectrum_accepts_open_and_inconsistently_oriented_meshes():
+    """What the operators do not depend on is not refused: an open boundary (Neumann) and
+    the orientation of the triangles (cotangent weights and Voronoi areas are unsigned)."""
+    V, F = _sphere()
+    flipped = F.copy()
+    flipped[::2] = flipped[::2, ::-1]
+    reference = compute_spectrum(TriMesh(V, F), 8).eigenvalues
+    np.testing.assert_allclose(compute_spectrum(TriMesh(V, flipped), 8).eigenvalues,
+                               reference, rtol=1e-12, atol=1e-12)
+    open_mesh = compute_spectrum(TriMesh(V, F[1:]), 8)
+    assert open_mesh.eigenvalues[0] == pytest.approx(0.0, abs=1e-10)
+    assert np.all(open_mesh.eigenvalues[1:] > 1.0)
+
+
+@pytest.mark.parametrize("n_eigs", [2.5, True, "8"])
+def test_compute_spectrum_refuses_a_non_integer_n_eigs(n_eigs):
+    """Before, int(n_eigs) turned 2.5 into 2 and True into 1 without a word."""
+    with pytest.raises(ValueError, match=r"^icosphere2: n_eigs must be an int"):
+        compute_spectrum(make_icosphere(2), n_eigs)
+
+
+@pytest.mark.parametrize("laplacian", ["cotan", "intrinsic_delaunay"])
+def test_operators_of_a_mesh_with_a_last_unreferenced_vertex_have_its_size(laplacian):
+    """libigl's mass matrix (and its intrinsic Delaunay cotangent matrix) end at the largest
+    index a triangle uses; the operators now have one row per vertex, and the solver names
+    the vertex without area instead of failing on mismatched shapes."""
+    V, F = _defective("unreferenced vertex")
+    W, a = laplace_beltrami_operators(TriMesh(V, F, "bone.vtk"), laplacian=laplacian)
+    assert W.shape == (len(V), len(V)) and a.shape == (len(V),)
+    assert a[-1] == 0.0 and np.all(a[:-1] > 0)
+    with pytest.raises(ValueError, match=r"^bone\.vtk: the mass matrix has non-positive .* at 1 "
+                                         r"vertices .*check_mesh\(mesh, on_invalid='repair'\)"):
+        solve_eigenpairs(W, a, 5, name="bone.vtk")
+
+
+# ------------------------------------------------------------- truth
+
+
+def _projector(phi, a):
+    """``Phi Phi^T A``: the A-orthogonal projector onto the span of the columns."""
+    return phi @ (phi.T * a)
+
+
+def test_eigenspaces_follow_a_renumbering_of_the_callers_vertices():
+    """Vertices and triangles shuffled: each eigenspace (degenerate on the icosphere:
+    dimensions 3 and 5) maps back to the same one, checked on projectors, not vectors,
+    and against a dense generalized eigh of the operators (1e-9)."""
+    V, F = _sphere(3)
+    rng = np.random.default_rng(0)
+    perm = rng.permutation(len(V))  # new vertex p holds old vertex perm[p]
+    new_index = np.argsort(perm)
+    shuffled = compute_spectrum(TriMesh(V[perm], new_index[F][rng.permutation(len(F))]), 9)
+    original = compute_spectrum(TriMesh(V, F), 9)
+    W, a = laplace_beltrami_operators(TriMesh(V, F))
+    values, vectors = sla.eigh(W.toarray(), np.diag(a), subset_by_index=[0, 8])
+    np.testing.assert_allclose(shuffled.eigenvalues[1:], values[1:], rtol=1e-9)
+    for space in (slice(1, 4), slice(4, 9)):  # l = 1 and l = 2
+        truth = _projector(vectors[:, space], a)
+        for spec in (original, shuffled.eigenvectors[new_index]):
+            phi = spec.eigenvectors if spec is original else spec
+            np.testing.assert_allclose(_projector(phi[:, space], a), truth, atol=1e-9)
+
+
+def test_sphere_eigenvalues_converge_at_second_order():
+    """l (l + 1) with multiplicity 2l + 1 on the unit sphere: halving the edge length
+    divides the largest relative error of the first 31 eigenvalues by 4 (order 2)."""
+    degrees = np.concatenate([[ell] * (2 * ell + 1) for ell in range(6)])[1:31]
+    truth, errors = degrees * (degrees + 1.0), []
+    for subdivisions in (3, 4):
+        values = compute_spectrum(make_icosphere(subdivisions), 31).eigenvalues[1:]
+        errors.append(np.max(np.abs(values - truth) / truth))
+    assert 1.9 < np.log2(errors[0] / errors[1]) < 2.1
