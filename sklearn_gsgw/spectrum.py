@@ -27,7 +27,7 @@ from ._parallel import parallel_map
 from ._params import HasMethods, Interval, Options, check_params
 from ._warnings import warn
 from .mesh import TriMesh, enclosed_volume
-from .solvers import SOLVERS, solve_eigenpairs
+from .solvers import SOLVERS, EigenSolveError, solve_eigenpairs
 from .solvers.backends import backend_order
 
 __all__ = [
@@ -595,9 +595,34 @@ def _eigenpairs(digest, vertices, faces, n_eigs, mass, laplacian, normalize_area
         area = float(a.sum())
         scale = 1.0 / np.sqrt(area)
         a = a / area
-    result = solve_eigenpairs(W, a, n_eigs, solver=solver, name=name)
+    try:
+        result = solve_eigenpairs(W, a, n_eigs, solver=solver, name=name)
+    except EigenSolveError as exc:
+        raise EigenSolveError(f"{exc}; {_unsolvable_hint(mesh, laplacian)}") from None
     _check_components(result.eigenvalues, float(a.sum()), name, on_invalid)
     return result.eigenvalues, result.eigenvectors, a, scale
+
+
+#: Smallest triangle angle (degrees) below which a failed solve is blamed on needle triangles.
+NEEDLE_ANGLE = 1.0
+
+
+def _unsolvable_hint(mesh: TriMesh, laplacian: str) -> str:
+    """What to do about a mesh whose pencil no solver could solve to the verified accuracy.
+
+    The usual cause is needle triangles: a cotangent weight grows like ``1 / angle``, so
+    the round-off of ``W phi`` outgrows the ``1e-6`` residual bound. The hint quotes the
+    smallest angle (degrees, scale-invariant) and its triangle.
+    """
+    angle, face = _smallest_angle(mesh.vertices, mesh.faces)
+    if not angle < NEEDLE_ANGLE:
+        return (f"its smallest triangle angle is {angle:.3g} degrees, so needle triangles are "
+                "not the cause: try fewer eigenpairs (n_eigs) or the other solver")
+    hint = (f"the mesh has needle triangles (smallest angle {angle:.2g} degrees, triangle "
+            f"{face}), which make the cotangent operator too ill-conditioned to verify; ")
+    if laplacian == "cotan" and angle >= MIN_INTRINSIC_DELAUNAY_ANGLE:
+        hint += "try laplacian='intrinsic_delaunay', or "
+    return hint + "remesh the surface or collapse its shortest edges to remove them"
 
 
 def _check_components(eigenvalues, area, name, on_invalid):

@@ -8,6 +8,7 @@ import scipy.linalg as sla
 
 from sklearn_gsgw import LBOSpectrum, TriMesh, compute_spectrum, make_icosphere
 from sklearn_gsgw.solvers import solve_eigenpairs
+from sklearn_gsgw.solvers.dispatch import EigenSolveError
 from sklearn_gsgw.spectrum import laplace_beltrami_operators
 
 SCALES = [1e-3, 1.0, 1e3]  # metres, millimetres, micrometres: the same bone
@@ -20,6 +21,20 @@ def _sphere(subdivisions=2):
 
 def _two_meshes(V1, F1, V2, F2):
     return np.vstack([V1, V2]), np.vstack([F1, F2 + len(V1)])
+
+
+def _needles(subdivisions, distance, seed=0):
+    """An icosphere with up to 60 vertices moved to ``distance`` (relative to the edge) of a
+    neighbour: valid triangles (far above the zero-area threshold), but needles."""
+    V0, F = _sphere(subdivisions)
+    edges = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    V, used = V0.copy(), set()
+    for i, j in edges[np.random.default_rng(seed).permutation(len(edges))[:60]]:
+        if i in used or j in used:
+            continue
+        used |= {i, j}
+        V[i] = V[j] + distance * (V0[i] - V0[j])
+    return V, F
 
 
 def _defective(kind):
@@ -92,6 +107,26 @@ def test_operators_of_a_mesh_with_a_last_unreferenced_vertex_have_its_size(lapla
     with pytest.raises(ValueError, match=r"^bone\.vtk: the mass matrix has non-positive .* at 1 "
                                          r"vertices .*check_mesh\(mesh, on_invalid='repair'\)"):
         solve_eigenpairs(W, a, 5, name="bone.vtk")
+
+
+# ------------------------------------------------------------- refusals that say what to do
+
+
+@pytest.mark.parametrize("scale", SCALES)
+@pytest.mark.parametrize("subdivisions", [2, 3])  # the dense path and the Krylov path
+def test_an_unsolvable_needle_mesh_says_why_and_what_to_do(subdivisions, scale):
+    """Needles 1e-9 of an edge wide pass validation (far above zero area) but make the
+    residual bound unreachable. Before, the error named the mesh and the attempts' residuals
+    only; now it names the smallest angle, its triangle and the remedy, at any scale."""
+    V, F = _needles(subdivisions, 1e-9)
+    mesh = TriMesh(V * scale, F, "needles.vtk")
+    pattern = (r"^needles\.vtk: .*; the mesh has needle triangles \(smallest angle \S+ degrees, "
+               r"triangle \d+\), which make the cotangent operator too ill-conditioned to "
+               r"verify; remesh the surface or collapse its shortest edges")
+    with pytest.raises(EigenSolveError, match=pattern):
+        compute_spectrum(mesh, 31)
+    with pytest.raises(ValueError, match=pattern):
+        LBOSpectrum(n_eigs=31, cache=False).transform([mesh])
 
 
 # ------------------------------------------------------------- truth
