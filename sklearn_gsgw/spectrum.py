@@ -629,8 +629,10 @@ def _check_components(eigenvalues, area, name, on_invalid):
     n_zero = int(np.count_nonzero(eigenvalues * area <= ZERO_EIGENVALUE_TOL))
     if n_zero <= 1:
         return
+    # all k eigenvalues zero: there may be more components than pairs computed
+    at_least = "at least " if n_zero == len(eigenvalues) else ""
     message = (f"{name}: {n_zero} zero Laplace-Beltrami eigenvalues, so the mesh has "
-               f"{n_zero} connected components")
+               f"{at_least}{n_zero} connected components")
     if on_invalid == "raise":
         raise ValueError(message + "; pass on_invalid='repair' to keep the largest one")
     warn(message + "; their spectra are interleaved", RuntimeWarning)

@@ -166,3 +166,15 @@ def test_sphere_eigenvalues_converge_at_second_order():
         values = compute_spectrum(make_icosphere(subdivisions), 31).eigenvalues[1:]
         errors.append(np.max(np.abs(values - truth) / truth))
     assert 1.9 < np.log2(errors[0] / errors[1]) < 2.1
+
+
+def test_components_beyond_n_eigs_are_not_undercounted():
+    """Three spheres and two eigenpairs: both zero. Before, the message said the mesh had
+    2 connected components; it can only know there are at least 2."""
+    V, F = _sphere(1)
+    V3, F3 = _two_meshes(*_two_meshes(V, F, V + 3.0, F), V + 6.0, F)
+    with pytest.raises(ValueError, match=r"^three: 2 zero Laplace-Beltrami eigenvalues, so the "
+                                         r"mesh has at least 2 connected components"):
+        compute_spectrum(TriMesh(V3, F3, "three"), 2)
+    with pytest.raises(ValueError, match=r"so the mesh has 3 connected components; pass"):
+        compute_spectrum(TriMesh(V3, F3, "three"), 5)
