@@ -178,3 +178,18 @@ def test_components_beyond_n_eigs_are_not_undercounted():
         compute_spectrum(TriMesh(V3, F3, "three"), 2)
     with pytest.raises(ValueError, match=r"so the mesh has 3 connected components; pass"):
         compute_spectrum(TriMesh(V3, F3, "three"), 5)
+
+
+def test_n_eigs_near_the_vertex_count_is_solved_densely():
+    """k = 160 on a 450-vertex sphere: the Krylov basis (5 * 159 vectors) cannot fit in 450
+    dimensions. Before, the iteration and then ARPACK ran (k = 440 took 136 s); now the
+    dense solve answers, and agrees with eigh of the operators (1e-10)."""
+    from sklearn_gsgw import make_sphere
+
+    W, a = laplace_beltrami_operators(make_sphere(450))
+    result = solve_eigenpairs(W, a, 160)
+    assert result.method == "dense"
+    values = sla.eigh(W.toarray(), np.diag(a), eigvals_only=True, subset_by_index=[0, 159])
+    np.testing.assert_allclose(result.eigenvalues[1:], values[1:], rtol=1e-10)
+    np.testing.assert_allclose(result.eigenvectors.T @ (a[:, None] * result.eigenvectors),
+                               np.eye(160), atol=1e-10)

@@ -146,10 +146,19 @@ def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") 
                        method)
 
 
+def _dense_is_cheaper(n: int, k: int) -> bool:
+    """Whether to solve densely: a small mesh (``n <= DENSE_MAX_VERTICES``), or ``k`` so
+    large that the Krylov basis, :func:`krylov.default_basis` ``(k)`` vectors, would not fit
+    in the ``n``-dimensional space. The iteration then works on (nearly) the whole space at
+    the price of many solves, and ARPACK, its fallback, was slower still: k = 440 on a
+    450-vertex sphere took 136 s against 0.1 s for ``eigh``."""
+    return n <= DENSE_MAX_VERTICES or k >= n - 1 or krylov.default_basis(k) >= n
+
+
 def _solve_unit_area(W, a, k, solver, name):
     """``(values, vectors, residuals, orthonormality, method)`` of the pencil with sum(a) = 1."""
     failures = []
-    if W.shape[0] <= DENSE_MAX_VERTICES or k >= W.shape[0] - 1:
+    if _dense_is_cheaper(W.shape[0], k):
         values, vectors = arpack.dense_eigenpairs(W, a, k)
         values, vectors, residuals, orthonormality, ok = _finish(W, a, values, vectors)
         if not ok:
