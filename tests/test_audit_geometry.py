@@ -193,3 +193,13 @@ def test_n_eigs_near_the_vertex_count_is_solved_densely():
     np.testing.assert_allclose(result.eigenvalues[1:], values[1:], rtol=1e-10)
     np.testing.assert_allclose(result.eigenvectors.T @ (a[:, None] * result.eigenvectors),
                                np.eye(160), atol=1e-10)
+
+
+def test_more_eigenpairs_than_vertices_says_what_to_do():
+    square = TriMesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]], "sq")
+    with pytest.raises(ValueError, match=r"^sq: n_eigs=31 must be between 1 and the 4 mesh "
+                                         r"vertices; lower n_eigs or use a finer mesh$"):
+        LBOSpectrum(n_eigs=31, cache=False).transform([square])
+    # by hand: cotangent weights 1/2 on the four sides (0 on the diagonal, opposite right
+    # angles), Voronoi areas 1/4: the 4-cycle's Laplacian {0, 2, 2, 4} / 2 divided by 1/4
+    np.testing.assert_allclose(compute_spectrum(square, 4).eigenvalues, [0, 4, 4, 8], atol=1e-12)

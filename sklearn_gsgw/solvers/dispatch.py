@@ -131,7 +131,9 @@ def solve_eigenpairs(W, a, k: int, *, solver: str = "auto", name: str = "mesh") 
     a = np.asarray(a, dtype=np.float64)
     n = W.shape[0]
     if not 1 <= k <= n:
-        raise ValueError(f"{name}: n_eigs={k} must be between 1 and the {n} mesh vertices")
+        hint = "ask for at least 1" if k < 1 else "lower n_eigs or use a finer mesh"
+        raise ValueError(f"{name}: n_eigs={k} must be between 1 and the {n} mesh vertices; "
+                         f"{hint}")
     if not np.all(np.isfinite(a)) or np.any(a <= 0):
         bad = int(np.count_nonzero(~(a > 0) | ~np.isfinite(a)))
         raise ValueError(f"{name}: the mass matrix has non-positive or non-finite vertex "
