@@ -34,6 +34,21 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def _as_trimesh(mesh) -> TriMesh:
+    """``mesh`` itself when it is a :class:`TriMesh`, else :func:`sklearn_gsgw.io.as_mesh` of it.
+
+    The checks take what the estimators take: ``(vertices, faces)``, a dict, a path, or a
+    trimesh / pyvista / meshio object, named ``"mesh"`` in messages unless it has a name.
+    Anything else raises the TypeError of :func:`~sklearn_gsgw.io.as_mesh`, which names the
+    type, instead of an AttributeError from deep inside.
+    """
+    if isinstance(mesh, TriMesh):
+        return mesh
+    from .io import as_mesh  # io imports this module
+
+    return as_mesh(mesh)
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class TriMesh:
     """An immutable triangle mesh.
@@ -610,7 +625,9 @@ def validate_mesh(mesh: TriMesh) -> MeshReport:
 
     Parameters
     ----------
-    mesh : TriMesh
+    mesh : TriMesh or mesh-like
+        A :class:`TriMesh`, or anything :func:`sklearn_gsgw.io.as_mesh` accepts
+        (``(vertices, faces)``, a dict, a path, a trimesh / pyvista / meshio object).
 
     Returns
     -------
@@ -646,6 +663,7 @@ def validate_mesh(mesh: TriMesh) -> MeshReport:
     connected-components passes), O((m + n) log(m + n)) for m vertices and n
     triangles.
     """
+    mesh = _as_trimesh(mesh)
     vertices, faces, m = mesh.vertices, mesh.faces, mesh.n_vertices
     if m == 0 or mesh.n_faces == 0:
         return MeshReport(mesh.name, m, mesh.n_faces, (MeshProblem("empty", 1),))
@@ -721,7 +739,8 @@ def repair_mesh(mesh: TriMesh) -> tuple[TriMesh, MeshReport]:
 
     Parameters
     ----------
-    mesh : TriMesh
+    mesh : TriMesh or mesh-like
+        As in :func:`validate_mesh`.
 
     Returns
     -------
@@ -738,6 +757,7 @@ def repair_mesh(mesh: TriMesh) -> tuple[TriMesh, MeshReport]:
         If the mesh is empty, has NaN/inf coordinates or out-of-range face
         indices: that is corrupt data, not something to repair by guessing.
     """
+    mesh = _as_trimesh(mesh)
     repaired, report, _ = _repair(mesh, validate_mesh(mesh))
     return repaired, report
 
@@ -814,7 +834,8 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
 
     Parameters
     ----------
-    mesh : TriMesh
+    mesh : TriMesh or mesh-like
+        As in :func:`validate_mesh`.
     on_invalid : {"raise", "repair"}, default="raise"
         ``"raise"``: any defect raises a ValueError naming the mesh and each
         problem with its count. ``"repair"``: :func:`repair_mesh` fixes what it
@@ -824,7 +845,8 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
     Returns
     -------
     mesh : TriMesh
-        The input object itself when it is valid, else the repaired mesh.
+        The input object itself when it is a valid TriMesh (a valid mesh-like input is
+        returned as its TriMesh), else the repaired mesh.
     report : MeshReport
         No problems and no repairs when the input is valid.
 
@@ -834,6 +856,7 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
         E.g. ``"capitate.vtk: 12 duplicate vertices, 3 zero-area triangles; pass
         on_invalid='repair' to fix them"``.
     """
+    mesh = _as_trimesh(mesh)
     if on_invalid not in ("raise", "repair"):
         raise ValueError(f"on_invalid must be 'raise' or 'repair', got {on_invalid!r}")
     report = validate_mesh(mesh)

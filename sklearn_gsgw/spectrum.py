@@ -26,7 +26,7 @@ from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_ca
 from ._parallel import parallel_map
 from ._params import HasMethods, Interval, Options, check_params
 from ._warnings import warn
-from .mesh import TriMesh, enclosed_volume
+from .mesh import TriMesh, _as_trimesh, enclosed_volume
 from .solvers import SOLVERS, EigenSolveError, solve_eigenpairs
 from .solvers.backends import backend_order
 
@@ -492,15 +492,17 @@ def compute_spectrum(
 
     Parameters
     ----------
-    mesh : TriMesh
-        Used as is, never repaired: it is validated first
-        (:func:`sklearn_gsgw.mesh.validate_mesh`), and any defect that changes or breaks
-        the operators (zero-area or duplicate triangles, duplicate or unreferenced
-        vertices, non-manifold edges or vertices, corrupt data) raises a ValueError naming
-        the mesh; repair such a mesh first with ``check_mesh(mesh, on_invalid="repair")``
-        or use :class:`LBOSpectrum` with ``on_invalid="repair"``. Several connected
-        components are left to ``on_invalid``, and the orientation, on which the
-        operators do not depend, is not checked.
+    mesh : TriMesh or mesh-like
+        A :class:`TriMesh` or anything :func:`sklearn_gsgw.io.as_mesh` accepts
+        (``(vertices, faces)``, a dict, a path, ...). Used as is, never repaired: it
+        is validated first (:func:`sklearn_gsgw.mesh.validate_mesh`), and any defect
+        that changes or breaks the operators (zero-area or duplicate triangles,
+        duplicate or unreferenced vertices, non-manifold edges or vertices, corrupt
+        data) raises a ValueError naming the mesh; repair such a mesh first with
+        ``check_mesh(mesh, on_invalid="repair")`` or use :class:`LBOSpectrum` with
+        ``on_invalid="repair"``. Several connected components are left to
+        ``on_invalid``, and the orientation, on which the operators do not depend, is
+        not checked.
     n_eigs : int, default=31
         Number of eigenpairs k, including ``lambda_1 = 0``, ``1 <= k <= m``.
     mass, laplacian : str
@@ -524,6 +526,7 @@ def compute_spectrum(
         ``vertex_areas`` (m,) and ``mesh`` (the area-normalized mesh when
         ``normalize_area``).
     """
+    mesh = _as_trimesh(mesh)
     if isinstance(n_eigs, bool) or not isinstance(n_eigs, Integral):
         raise ValueError(f"{mesh.name}: n_eigs must be an int, got {n_eigs!r}")
     _check_operator_defects(mesh)

@@ -203,3 +203,28 @@ def test_more_eigenpairs_than_vertices_says_what_to_do():
     # by hand: cotangent weights 1/2 on the four sides (0 on the diagonal, opposite right
     # angles), Voronoi areas 1/4: the 4-cycle's Laplacian {0, 2, 2, 4} / 2 divided by 1/4
     np.testing.assert_allclose(compute_spectrum(square, 4).eigenvalues, [0, 4, 4, 8], atol=1e-12)
+
+
+@pytest.mark.parametrize("check", ["validate_mesh", "check_mesh", "repair_mesh",
+                                   "compute_spectrum"])
+def test_the_mesh_functions_take_arrays_as_the_estimators_do(check):
+    """Before, validate_mesh((V, F)) and the others raised "AttributeError: 'tuple' object
+    has no attribute 'vertices'"; LBOSpectrum took the same pair. The caller's arrays are
+    not modified."""
+    import sklearn_gsgw
+
+    V, F = _defective("duplicate triangle")
+    V_before, F_before = V.copy(), F.copy()
+    function = getattr(sklearn_gsgw, check)
+    if check == "validate_mesh":
+        assert function((V, F)).count("duplicate_faces") == 1
+        assert function({"vertices": V, "faces": F, "name": "d.vtk"}).name == "d.vtk"
+    elif check == "repair_mesh":
+        assert function((V, F))[0].n_faces == len(F) - 1
+    else:
+        with pytest.raises(ValueError, match=r"^mesh: 1 duplicate triangle"):
+            function((V, F))
+    np.testing.assert_array_equal(V, V_before)
+    np.testing.assert_array_equal(F, F_before)
+    with pytest.raises(TypeError, match=r"cannot interpret an object of type builtins\.int"):
+        function(3)
