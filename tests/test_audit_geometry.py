@@ -43,6 +43,11 @@ def _defective(kind):
         return V, np.vstack([F, F[:1]])
     if kind == "unreferenced vertex":  # the last vertex: libigl's mass matrix stops before it
         return np.vstack([V, [[9.0, 9.0, 9.0]]]), F
+    if kind == "duplicate vertex":  # vertex 0 split in two: a seam, both copies in use
+        fan = np.flatnonzero((F == 0).any(axis=1))[:2]
+        F = F.copy()
+        F[fan] = np.where(F[fan] == 0, len(V), F[fan])
+        return np.vstack([V, V[:1]]), F
     if kind == "non-manifold edge":  # a fin on the first triangle's first edge
         return np.vstack([V, [[2.0, 2.0, 2.0]]]), np.vstack([F, [[F[0, 0], F[0, 1], len(V)]]])
     if kind == "non-manifold vertex":  # two spheres sharing vertex 0 (a bowtie)
@@ -58,12 +63,14 @@ def _defective(kind):
 @pytest.mark.parametrize("kind, hint", [
     ("duplicate triangle", "repair it first with check_mesh"),
     ("unreferenced vertex", "repair it first with check_mesh"),
+    ("duplicate vertex", "repair it first with check_mesh"),
     ("non-manifold edge", "cannot be repaired automatically"),
     ("non-manifold vertex", "cannot be repaired automatically"),
 ])
 def test_compute_spectrum_refuses_defects_that_change_the_operators(kind, hint, scale):
     """Before, compute_spectrum solved these as given: a duplicate triangle gave
     lambda_2 = 1.9957 instead of 2.0000 on a unit icosphere (its weights counted twice), a
+    vertex split in two cut a slit into the surface, a
     fin or a bowtie gave a spectrum of glued sheets (lambda_2 = 0.34, 0.027), and a last
     unreferenced vertex failed inside scipy with 'wrong b dimensions (162, 162)'."""
     V, F = _defective(kind)
