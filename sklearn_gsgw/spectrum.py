@@ -24,7 +24,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 
 from ._cache import SpectrumCache, cached, file_digest, mesh_digest, spectrum_cache
 from ._parallel import parallel_map
-from ._params import HasMethods, Interval, Options, check_params
+from ._params import HasMethods, Interval, InvalidParameterError, Options, check_params
 from ._warnings import warn
 from .mesh import TriMesh, _as_trimesh, enclosed_volume
 from .solvers import SOLVERS, EigenSolveError, solve_eigenpairs
@@ -504,7 +504,9 @@ def compute_spectrum(
         ``on_invalid``, and the orientation, on which the operators do not depend, is
         not checked.
     n_eigs : int, default=31
-        Number of eigenpairs k, including ``lambda_1 = 0``, ``1 <= k <= m``.
+        Number of eigenpairs k, including ``lambda_1 = 0``, ``1 <= k <= m``. Like the
+        other parameters, checked against :class:`LBOSpectrum`'s constraints
+        (an ``InvalidParameterError`` naming the mesh and the parameter).
     mass, laplacian : str
         Operators, see :func:`laplace_beltrami_operators`.
     normalize_area : bool, default=False
@@ -527,12 +529,23 @@ def compute_spectrum(
         ``normalize_area``).
     """
     mesh = _as_trimesh(mesh)
-    if isinstance(n_eigs, bool) or not isinstance(n_eigs, Integral):
-        raise ValueError(f"{mesh.name}: n_eigs must be an int, got {n_eigs!r}")
+    params = {"n_eigs": n_eigs, "mass": mass, "laplacian": laplacian,
+              "normalize_area": normalize_area, "solver": solver, "on_invalid": on_invalid}
+    _check_function_params(params, mesh.name)
     _check_operator_defects(mesh)
-    params = {"n_eigs": int(n_eigs), "mass": mass, "laplacian": laplacian,
-              "normalize_area": bool(normalize_area), "solver": solver, "on_invalid": on_invalid}
+    params["n_eigs"], params["normalize_area"] = int(n_eigs), bool(normalize_area)
     return _spectrum_of_mesh(mesh, params, memory=None)
+
+
+def _check_function_params(params: dict, name: str) -> None:
+    """Check :func:`compute_spectrum`'s parameters against :class:`LBOSpectrum`'s constraints
+    (the same parameters, one set of rules): a typo such as ``on_invalid="Raise"`` used to
+    act as ``"repair"``, ``normalize_area="no"`` as True and ``n_eigs=2.5`` as 2."""
+    try:
+        check_params(LBOSpectrum(**params))
+    except InvalidParameterError as exc:
+        message = str(exc).replace(" of LBOSpectrum ", " of compute_spectrum ")
+        raise InvalidParameterError(f"{name}: {message}") from None
 
 
 #: Problems of :func:`~sklearn_gsgw.mesh.validate_mesh` that :func:`compute_spectrum` lets

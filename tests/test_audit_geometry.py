@@ -95,11 +95,24 @@ def test_compute_spectrum_accepts_open_and_inconsistently_oriented_meshes():
     assert np.all(open_mesh.eigenvalues[1:] > 1.0)
 
 
-@pytest.mark.parametrize("n_eigs", [2.5, True, "8"])
+@pytest.mark.parametrize("n_eigs", [2.5, True, "8", 0])
 def test_compute_spectrum_refuses_a_non_integer_n_eigs(n_eigs):
     """Before, int(n_eigs) turned 2.5 into 2 and True into 1 without a word."""
-    with pytest.raises(ValueError, match=r"^icosphere2: n_eigs must be an int"):
+    with pytest.raises(ValueError, match=r"^icosphere2: The 'n_eigs' parameter of "
+                                         r"compute_spectrum must be an int in the range"):
         compute_spectrum(make_icosphere(2), n_eigs)
+
+
+@pytest.mark.parametrize("parameter, value", [("on_invalid", "Raise"), ("on_invalid", None),
+                                              ("normalize_area", "no"), ("solver", "chol")])
+def test_compute_spectrum_checks_its_other_parameters(parameter, value):
+    """Before, on_invalid='Raise' (or None) only warned on two components, as 'repair'
+    does; normalize_area='no' normalized; solver='chol' passed on a mesh solved densely."""
+    V, F = _sphere(1)
+    two = TriMesh(*_two_meshes(V, F, V + 3.0, F), "two")
+    with pytest.raises(ValueError, match=rf"^two: The {parameter!r} parameter of "
+                                         "compute_spectrum must be"):
+        compute_spectrum(two, 6, **{parameter: value})
 
 
 @pytest.mark.parametrize("laplacian", ["cotan", "intrinsic_delaunay"])
