@@ -687,9 +687,15 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
             mesh = as_mesh(item, name=name)
             name = label = shape_name(mesh, index)
         size = f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
+        given = mesh
         mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
         report = report if report.changed else None
-        spectrum = _spectrum_of_mesh(mesh, params, memory, name=name, repair_report=report)
+        try:
+            spectrum = _spectrum_of_mesh(mesh, params, memory, name=name, repair_report=report)
+        except ValueError as exc:
+            if report is None:
+                raise
+            raise _after_repair(exc, report, given) from None
         result = spectrum if func is None else func(spectrum)
     except MemoryError:
         raise ValueError(
@@ -698,6 +704,18 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
         ) from None
     keep = spectrum if 0 < spectrum.nbytes <= keep_bytes else None
     return result, keep, report, name
+
+
+def _after_repair(exc: ValueError, report, given: TriMesh) -> ValueError:
+    """``exc`` (same type) saying that the mesh it is about was repaired first: its
+    counts are the repaired mesh's, and the repair warning, issued after the solves,
+    never comes when one fails."""
+    message = (f"{exc} (the mesh was repaired first: {report.repair_summary()}; the input "
+               f"had {given.n_vertices} vertices and {given.n_faces} triangles)")
+    try:
+        return type(exc)(message)
+    except TypeError:  # an exception type that takes other arguments
+        return ValueError(message)
 
 
 def _repair_message(name: str, report) -> str:

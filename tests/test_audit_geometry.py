@@ -248,3 +248,18 @@ def test_the_mesh_functions_take_arrays_as_the_estimators_do(check):
     np.testing.assert_array_equal(F, F_before)
     with pytest.raises(TypeError, match=r"cannot interpret an object of type builtins\.int"):
         function(3)
+
+
+def test_an_error_after_repair_says_the_mesh_was_repaired():
+    """The error counted the repaired mesh's 12 vertices for a 13-vertex input, and the
+    repair warning, issued after the solves, never came."""
+    ico = make_icosphere(0)
+    extra = (np.vstack([ico.vertices, [[9.0, 9.0, 9.0]]]), ico.faces)
+    with pytest.raises(ValueError, match=r"^X\[0\]: n_eigs=31 must be between 1 and the 12 mesh "
+                                         r"vertices.*\(the mesh was repaired first: 1 .*removed.*; "
+                                         r"the input had 13 vertices and 20 triangles\)$"):
+        LBOSpectrum(n_eigs=31, on_invalid="repair").fit_transform([extra])
+    # without a repair the message is as it was
+    with pytest.raises(ValueError, match=r"12 mesh vertices; lower n_eigs or use a finer "
+                                         r"mesh$"):
+        LBOSpectrum(n_eigs=31).fit_transform([ico])
