@@ -114,6 +114,32 @@ def test_metadata_and_manifests_in_a_spreadsheet_locale_delimiter(manifest, tmp_
         ["7", "ulna"], ["7", "radius"], ["8", "ulna"], ["8", "radius"]]
 
 
+@pytest.mark.parametrize(("header", "columns"), [
+    ('subject;"weight, kg";group', ["subject", "weight, kg", "group"]),
+    ('subject\t"weight, kg"\tgroup', ["subject", "weight, kg", "group"]),
+    ('subject,"a;b",group', ["subject", "a;b", "group"]),
+])
+def test_the_delimiter_is_the_one_that_splits_the_header_most(tmp_path, header, columns):
+    """A quoted header cell with a comma made a semicolon file split on commas."""
+    sep = ";" if header.startswith("subject;") else "\t" if "\t" in header else ","
+    meta = tmp_path / "meta.csv"
+    meta.write_text(f"{header}\n7{sep}24{',' if sep == ';' else '.'}5{sep}a\n")
+    table = read_metadata(meta, id_width=None)
+    assert table.columns.tolist() == columns
+    assert table.iloc[0].tolist() == ["7", 24.5, "a"]
+
+
+def test_a_semicolon_file_with_decimal_points_reads_numbers(tmp_path):
+    """pandas' to_csv(sep=';') writes decimal points: such a column was text."""
+    meta = tmp_path / "meta.csv"
+    pd.DataFrame({"subject": ["7", "8"], "age": [24.5, 31.25], "sex": ["F", "M"]}).to_csv(
+        meta, sep=";", index=False)
+    table = read_metadata(meta, id_width=None)
+    assert table["age"].tolist() == [24.5, 31.25] and table["sex"].tolist() == ["F", "M"]
+    meta.write_text("subject;age\n7;24,5\n8;24.5\n")  # mixed: left as text, for run_study
+    assert read_metadata(meta, id_width=None)["age"].tolist() == ["24,5", "24.5"]
+
+
 def test_rows_of_empty_cells_are_blank_lines_and_other_rows_keep_their_line(tmp_path):
     """A deleted spreadsheet row (',,') was 'a row without a subject ID', with no line."""
     meta = tmp_path / "meta.csv"
@@ -122,6 +148,14 @@ def test_rows_of_empty_cells_are_blank_lines_and_other_rows_keep_their_line(tmp_
     meta.write_text("subject,sex,age\n7,F,24\n,,\n,M,31\n")
     with pytest.raises(ValueError, match=re.escape(f"{meta}: line(s) 4 without a subject ID")):
         read_metadata(meta, id_width=None)
+    # blank lines, above the header too, count (pandas skipped them without a line)
+    meta.write_text("\n\nsubject,sex\r\n7,F\r\n\r\n,M\r\n")
+    with pytest.raises(ValueError, match=re.escape(f"{meta}: line(s) 6 without a subject ID")):
+        read_metadata(meta, id_width=None)
+    named = tmp_path / "metadata"  # a file named like the DataFrame placeholder
+    named.write_text("subject,sex\n,F\n")
+    with pytest.raises(ValueError, match=re.escape(f"{named}: line(s) 2 without a subject ID")):
+        read_metadata(named, id_width=None)
     with pytest.raises(ValueError, match=re.escape("metadata: row(s) 11 (index) without a "
                                                    "subject ID")):
         read_metadata(pd.DataFrame({"id": ["7", None]}, index=[10, 11]), id_width=None)

@@ -20,6 +20,7 @@ from sklearn_gsgw.descriptors import (
     GPSEmbedding,
     GSGWTransformer,
     ShapeDNA,
+    SIHKSRangeWarning,
 )
 from sklearn_gsgw.descriptors import heat as heat_module
 from sklearn_gsgw.mesh import TriMesh, enclosed_volume
@@ -341,6 +342,7 @@ def test_sihks_is_nearly_scale_invariant(ellipsoid):
     X = sihks.transform([ellipsoid, scaled(ellipsoid, 2.0), scaled(ellipsoid, 0.7)])
     np.testing.assert_allclose(X[1:], X[[0, 0]], rtol=2e-3)
     fixed = SIHKS(taus=np.arange(1, 25 + 1 / 32, 1 / 16), n_frequencies=10).fit([ellipsoid])
-    assert fixed.transform([ellipsoid]).shape == (1, 10)
+    with pytest.warns(SIHKSRangeWarning, match=r"lambda_max t_first = 92\b"):  # starts late
+        assert fixed.transform([ellipsoid]).shape == (1, 10)
     with pytest.raises(ValueError, match="n_frequencies=10 needs a longer tau grid"):
         SIHKS(taus=np.arange(8), n_frequencies=10).fit([ellipsoid])

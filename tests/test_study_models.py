@@ -150,10 +150,14 @@ def test_a_covariate_of_numbers_stored_as_text_is_refused(table, as_text):
                                          r"\('.*'\).*pandas.to_numeric.*'category'"):
         run_study(table.assign(age=age), "sex", covariates=["age"], **FAST)
     # as the message says: a category is a factor, pandas.to_numeric a number
-    site = table["subject"].map(lambda s: str(int(s) % 2 + 1))
+    site = table["subject"].map(lambda s: f"0{int(s) % 2 + 1}")
     as_factor = run_study(table.assign(site=site.astype("category")), "sex",
                           covariates=["site"], **FAST)
     assert as_factor.parameters["covariate_encodings"] == ["site categorical with 2 levels"]
+    # and integer codes with few levels, as text, are a factor as written
+    as_codes = run_study(table.assign(site=site), "sex", covariates=["site"], **FAST)
+    assert as_codes.parameters["covariate_encodings"] == ["site categorical with 2 levels"]
+    pd.testing.assert_frame_equal(as_codes.results, as_factor.results)
     as_number = run_study(table.assign(age=pd.to_numeric(age)), "sex", covariates=["age"],
                           **FAST)
     assert as_number.parameters["covariate_encodings"] == ["age numeric"]

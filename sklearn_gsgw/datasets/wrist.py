@@ -360,8 +360,8 @@ def read_metadata(metadata, *, id_width: int | None = 5) -> pd.DataFrame:
                          f"columns {list(COHORT_COLUMNS)}; rename them")
     if ids.isna().any():
         rows = ids.index[ids.isna().to_numpy()]
-        where = (f"line(s) {listing(rows + 2)}" if name != "metadata"  # the header is line 1
-                 else f"row(s) {listing(rows)} (index)")
+        where = (f"line(s) {listing(rows + 2)}" if isinstance(metadata, (str, os.PathLike))
+                 else f"row(s) {listing(rows)} (index)")  # a file's index is its line - 2
         raise ValueError(f"{name}: {where} without a subject ID in column {id_column!r}")
     ids = ids.map(lambda value: _normalize_id(value, id_width))
     repeated = sorted(set(ids[ids.duplicated()]))

@@ -134,16 +134,24 @@ def _cohort_notes(table: pd.DataFrame, group_column: str) -> list[str]:
     return notes
 
 
+#: Distinct integer codes ("01", "02", ...) in a text column up to which it is read as a
+#: factor (site, scanner); more, or any non-integer ("24.5"), make it a measurement as text.
+MAX_CODE_LEVELS = 5
+
+
 def _check_numeric_covariate(table: pd.DataFrame, column: str) -> None:
     """A text column whose values are mostly numbers is a numeric covariate with typos (a
     decimal comma, "n/a") or stored as text, not a factor with a level per value: refuse
-    it, naming the cells, or saying how to make it a number or a factor."""
+    it, naming the cells, or saying how to make it a number or a factor. Text integer
+    codes with few levels (at most :data:`MAX_CODE_LEVELS`, or half the subjects) are a
+    factor, as written."""
     values = table[column]
     if values.dtype.kind in "biufc" or isinstance(values.dtype, pd.CategoricalDtype):
         return
     present = values.dropna()
     text = pd.to_numeric(present, errors="coerce").isna()
-    if len(present) and not text.any() and present.map(type).eq(str).all():
+    if len(present) and not text.any() and present.map(type).eq(str).all() and (
+            _measurement_like(present, table["subject"].nunique())):
         shown = listing(repr(v) for v in present.unique())
         raise ValueError(f"covariate {column!r} is text that holds only numbers ({shown}), "
                          "which would be encoded as a factor with one level per value; make "
@@ -155,6 +163,13 @@ def _check_numeric_covariate(table: pd.DataFrame, column: str) -> None:
         raise ValueError(f"covariate {column!r} holds numbers except for {listing(cells)}; "
                          "correct those cells (a decimal comma? a placeholder?), or it would "
                          "be encoded as a factor with one level per value")
+
+
+def _measurement_like(numbers_as_text: pd.Series, n_subjects: int) -> bool:
+    """Whether numbers written as text are measurements (a non-integer, or more distinct
+    values than a coding of sites or scanners has) rather than factor codes."""
+    integers = numbers_as_text.str.strip().str.fullmatch(r"[+-]?\d+").all()
+    return not integers or numbers_as_text.nunique() > max(MAX_CODE_LEVELS, n_subjects // 2)
 
 
 def _check_covariates(covariates) -> tuple[str, ...]:
