@@ -67,22 +67,39 @@ def test_failed_refit_does_not_mix_two_fits(ellipsoids, method):
         descriptor.transform(ellipsoids)
 
 
-@pytest.mark.parametrize("descriptor", [GSGWTransformer(resolution=3), GPSEmbedding(),
-                                        ShapeDNA(), HKS(n_times=4), WKS(n_energies=4),
-                                        SIHKS(n_frequencies=2)])
-def test_failed_refit_on_disconnected_spectrum_leaves_unfitted(ellipsoids, descriptor):
+@pytest.mark.parametrize(("descriptor", "refuses"), [
+    (GSGWTransformer(resolution=3), False), (GPSEmbedding(), False), (ShapeDNA(), False),
+    (HKS(n_times=4), True), (WKS(n_energies=4), True), (SIHKS(n_frequencies=2), True)])
+def test_failed_refit_on_disconnected_spectrum_leaves_unfitted(ellipsoids, descriptor, refuses):
+    """The descriptors whose grids are learned from lambda_2 refuse lambda_2 = 0 in fit."""
     descriptor.fit(ellipsoids)
     bad = ellipsoids[0]
     values = bad.eigenvalues.copy()
     values[1] = 0.0  # lambda_2 = 0: a "disconnected" surface
     broken = Spectrum(values, bad.eigenvectors, bad.vertex_areas, "broken", bad.mesh)
-    try:
-        descriptor.fit([broken.truncate(10)] + ellipsoids[1:])
-    except ValueError:
+    if refuses:
+        with pytest.raises(ValueError, match="broken: lambda_2 = 0 is ~0"):
+            descriptor.fit([broken.truncate(10)] + ellipsoids[1:])
         with pytest.raises(NotFittedError):
             descriptor.transform(ellipsoids)
-    else:  # this descriptor accepts it: then it is fully refitted on 10 pairs
+    else:  # fully refitted on 10 pairs
+        descriptor.fit([broken.truncate(10)] + ellipsoids[1:])
         assert descriptor.n_eigs_ == 10
+
+
+def test_sihks_grid_covers_every_training_shape(ellipsoids):
+    """The grid was learned from the medians, so fit_transform warned on its own training
+    shapes when they spread in size (a pisiform and a metacarpal in one study)."""
+    population = [ellipsoids[0], ellipsoids[1], scaled(ellipsoids[2], 4.0),
+                  scaled(ellipsoids[0], 0.1)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SIHKSRangeWarning)
+        sihks = SIHKS()
+        X = sihks.fit_transform(population)
+    first, last = 2.0 ** sihks.taus_[0], 2.0 ** sihks.taus_[-1]
+    assert max(s.eigenvalues[-1] for s in population) * first == pytest.approx(1e-4)
+    assert min(s.eigenvalues[1] for s in population) * last >= 100
+    np.testing.assert_allclose(X[3], X[0], rtol=2e-3)  # scale invariant across the range
 
 
 # -- SIHKS: grids that do not fit ---------------------------------------------------------------

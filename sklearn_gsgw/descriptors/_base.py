@@ -184,7 +184,7 @@ class SpectralDescriptor(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
         """
         try:
             return self._fit(X)
-        except BaseException:
+        except Exception:  # not KeyboardInterrupt: an interrupted refit keeps the last fit
             self._clear_fitted()
             raise
 
@@ -425,14 +425,18 @@ def check_connected(spectrum: Spectrum, position: int, who: str, rtol: float = 1
         )
 
 
-def population_eigenvalue_range(spectra: list[Spectrum], who: str) -> tuple[float, float]:
-    """Medians over the population of ``lambda_2`` and of ``lambda_max = lambda_k``.
+def population_eigenvalue_range(spectra: list[Spectrum], who: str, *,
+                                extremes: bool = False) -> tuple[float, float]:
+    """Medians over the population of ``lambda_2`` and of ``lambda_max = lambda_k``; with
+    ``extremes``, the smallest ``lambda_2`` and the largest ``lambda_max``.
 
     The time and energy grids of HKS, WKS and SIHKS are learned from these two
     statistics in ``fit`` and shared by every shape at ``transform`` time.
     """
     for position, spectrum in enumerate(spectra):
         check_connected(spectrum, position, who)
-    lambda_2 = float(np.median([s.eigenvalues[1] for s in spectra]))
-    lambda_max = float(np.median([s.eigenvalues[-1] for s in spectra]))
-    return lambda_2, lambda_max
+    lambda_2 = np.array([s.eigenvalues[1] for s in spectra])
+    lambda_max = np.array([s.eigenvalues[-1] for s in spectra])
+    if extremes:
+        return float(lambda_2.min()), float(lambda_max.max())
+    return float(np.median(lambda_2)), float(np.median(lambda_max))

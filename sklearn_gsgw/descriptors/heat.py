@@ -44,11 +44,13 @@ class SIHKSRangeWarning(UserWarning):
     Scaling a shape by ``s`` shifts its signal by ``2 log_alpha s`` along the grid;
     the descriptor is scale invariant only while the signal stays flat at both ends,
     ``lambda_max t_first <= 1e-2`` and ``lambda_2 t_last >= 10`` (``t = alpha**tau``,
-    the shape's own ``lambda_2`` and ``lambda_max``). The learned grid leaves a margin
-    of about 10x in ``lambda`` (3x in length) on both sides of the training medians;
-    a shape beyond it (e.g. a mesh in metres among meshes in millimetres) gets a
-    descriptor that is off by up to 100%. Measured on a lunate of 400 vertices: 2e-3
-    relative at the edge of the margin, 0.15 at 10x beyond it.
+    the shape's own ``lambda_2`` and ``lambda_max``). The learned grid puts the training
+    shapes' extremes at ``1e-4`` and ``100``, so it covers every training shape, and
+    leaves a margin of 100x in ``lambda`` (10x in length) for smaller shapes and 10x in
+    ``lambda`` (about 3x in length) for larger ones; a shape beyond it (e.g. a mesh in
+    metres among meshes in millimetres) gets a descriptor that is off by up to 100%.
+    Measured on a lunate of 400 vertices: 2e-3 relative at the edge of the margin,
+    0.15 at 10x beyond it.
     """
 
 
@@ -128,9 +130,10 @@ class SIHKS(SpectralDescriptor):
     taus : array-like or None, default=None
         Fixed uniform ``tau`` grid (e.g. ``numpy.arange(1, 25 + 1/32, 1/16)``, the
         paper's). ``None``: learned in ``fit`` from ``log_alpha(1e-4 / lambda_max)`` to
-        ``log_alpha(100 / lambda_2)`` in steps of ``tau_step`` (medians over the training
-        spectra), so that ``d`` has decayed to ~0 at both ends and the DFT modulus is
-        nearly shift invariant.
+        ``log_alpha(100 / lambda_2)`` in steps of ``tau_step`` (the largest
+        ``lambda_max`` and the smallest ``lambda_2`` of the training spectra), so that
+        ``d`` has decayed to ~0 at both ends for every training shape and the DFT modulus
+        is nearly shift invariant.
     n_frequencies : int, default=6
         Number of low frequencies kept.
     n_eigs : int or None, default=None
@@ -187,7 +190,7 @@ class SIHKS(SpectralDescriptor):
             if steps.size and not (np.all(steps > 0) and np.allclose(steps, steps[0], rtol=1e-6)):
                 raise ValueError("taus must be increasing and uniformly spaced (the DFT needs it)")
         else:
-            lambda_2, lambda_max = population_eigenvalue_range(spectra, "SIHKS")
+            lambda_2, lambda_max = population_eigenvalue_range(spectra, "SIHKS", extremes=True)
             log_alpha = np.log(self.alpha)
             start = np.log(1e-4 / lambda_max) / log_alpha
             stop = np.log(100.0 / lambda_2) / log_alpha
