@@ -95,9 +95,10 @@ def check_same_index(**data) -> None:
         if not len(differ):
             continue
         row = int(differ[0])
+        mine, theirs = left.tolist()[row], right.tolist()[row]
         raise ValueError(
             f"{first} and {second} have different row indexes (position {row}: {first} has "
-            f"{left[row]!r}, {second} has {right[row]!r}); rows are matched by position, so "
+            f"{mine!r}, {second} has {theirs!r}); rows are matched by position, so "
             f"they would pair one sample's {second} with another's {first}. Align them first, "
             f"e.g. {second}.loc[{first}.index], or drop the labels with .reset_index(drop=True)")
 

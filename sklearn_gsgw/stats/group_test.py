@@ -7,7 +7,6 @@ The maths (models, permutation schemes, p-value floors) is in ``docs/stats.md``.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from itertools import combinations
 from numbers import Integral
@@ -18,6 +17,7 @@ from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from .._params import Interval, Options, check_params
+from .._warnings import warn
 from . import manova as _manova
 from . import permanova as _permanova
 from .design import (
@@ -380,8 +380,8 @@ class GroupShapeTest(BaseEstimator):
                 statistic, pvalue = self._pair_test(data, rows_idx, sub_codes, counts,
                                                     covariates, rng)
             except ValueError as exc:
-                warnings.warn(f"pairwise test {labels[0]!r} vs {labels[1]!r} could not run and "
-                              f"is reported as NaN: {exc}", UserWarning, stacklevel=3)
+                warn(f"pairwise test {labels[0]!r} vs {labels[1]!r} could not run and is "
+                     f"reported as NaN: {exc}", UserWarning)
                 statistic, pvalue = math.nan, math.nan
             rows.append([*labels, int(counts[0]), int(counts[1]), statistic, pvalue])
         table = pd.DataFrame(rows, columns=PAIRWISE_COLUMNS[:-1])
