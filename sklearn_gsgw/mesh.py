@@ -863,7 +863,8 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
     if report.is_valid:
         return mesh, report
     if on_invalid == "raise":
-        raise ValueError(f"{mesh.name}: {report.problem_summary()}; {_repair_hint(report)}")
+        raise ValueError(f"{mesh.name}: {report.problem_summary()}; "
+                         f"{_repair_hint(report.problems)}")
     repaired, repair_report, remaining = _repair(mesh, report)
     if not remaining.is_valid:
         done = repair_report.repair_summary()
@@ -875,12 +876,15 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
     return repaired, repair_report
 
 
-def _repair_hint(report: MeshReport) -> str:
-    fixable = [p for p in report.problems if p.repairable]
-    if len(fixable) == len(report.problems):
-        return "pass on_invalid='repair' to fix them"
-    unfixable = ", ".join(p.kind.replace("_", " ") for p in report.problems if not p.repairable)
+def _repair_hint(problems, *, fix: str = "pass on_invalid='repair' to fix them",
+                others: str = "on_invalid='repair' fixes the others") -> str:
+    """What to do about ``problems`` (:class:`MeshProblem` s): ``fix`` when repair fixes all
+    of them, else which cannot be repaired, and ``others`` when repair fixes the rest."""
+    fixable = [p for p in problems if p.repairable]
+    if len(fixable) == len(problems):
+        return fix
+    unfixable = ", ".join(p.kind.replace("_", " ") for p in problems if not p.repairable)
     hint = f"{unfixable} cannot be repaired automatically"
-    if fixable and not any(p.kind in _CORRUPT for p in report.problems):
-        hint += "; on_invalid='repair' fixes the others"  # repair refuses corrupt data outright
+    if fixable and not any(p.kind in _CORRUPT for p in problems):
+        hint += f"; {others}"  # repair refuses corrupt data outright
     return hint

@@ -563,19 +563,17 @@ def _check_operator_defects(mesh: TriMesh) -> None:
     from deep inside libigl. The message names the mesh, each defect with its count,
     and the way to repair it.
     """
-    from .mesh import validate_mesh
+    from .mesh import _repair_hint, validate_mesh
 
     problems = [p for p in validate_mesh(mesh).problems if p.kind not in _ACCEPTED_AS_GIVEN]
     if not problems:
         return
-    message = f"{mesh.name}: {', '.join(str(p) for p in problems)}"
-    if all(p.repairable for p in problems):
-        raise ValueError(message + "; compute_spectrum uses a mesh as given: repair it first "
-                         "with check_mesh(mesh, on_invalid='repair'), or use "
-                         "LBOSpectrum(on_invalid='repair')")
-    unfixable = ", ".join(p.kind.replace("_", " ") for p in problems if not p.repairable)
-    raise ValueError(message + f"; {unfixable} cannot be repaired automatically: fix the mesh "
-                     "where it was made (e.g. re-run the surface extraction)")
+    repair = "check_mesh(mesh, on_invalid='repair')"
+    raise ValueError(f"{mesh.name}: {', '.join(str(p) for p in problems)}; " + _repair_hint(
+        problems, others=f"{repair} fixes the others",
+        fix=("compute_spectrum uses a mesh as given (its on_invalid decides only about "
+             f"several components): repair it first with {repair}, or use "
+             "LBOSpectrum(on_invalid='repair')")))
 
 
 def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = None,
@@ -695,7 +693,7 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
         except ValueError as exc:
             if report is None:
                 raise
-            raise _after_repair(exc, report, given) from None
+            raise _after_repair(exc, report, given) from exc
         result = spectrum if func is None else func(spectrum)
     except MemoryError:
         raise ValueError(

@@ -201,7 +201,7 @@ def test_components_beyond_n_eigs_are_not_undercounted():
 
 
 def test_n_eigs_near_the_vertex_count_is_solved_densely():
-    """k = 160 on a 450-vertex sphere: the Krylov basis (5 * 159 vectors) cannot fit in 450
+    """k = 160 on a 450-vertex sphere: the Krylov basis (3 * 159 = 477 vectors) cannot fit in 450
     dimensions. Before, the iteration and then ARPACK ran (k = 440 took 136 s); now the
     dense solve answers, and agrees with eigh of the operators (1e-10)."""
     from sklearn_gsgw import make_sphere
