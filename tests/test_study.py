@@ -428,7 +428,8 @@ def test_group_score_figure_shows_each_tested_bone_side_by_group(small_result):
     assert len(panels) == len(tested) > 0
     for ax, row in zip(panels, tested.itertuples(), strict=True):
         assert f"permutation p = {format_pvalue(row.permutation_p)}" in ax.get_title()
-        rows = result.meta.query("side == @row.side and bone == @row.bone").index
+        rows = np.flatnonzero((result.meta["side"] == row.side).to_numpy()
+                              & (result.meta["bone"] == row.bone).to_numpy())
         expected = RankCappedPCA(n_components=2).fit_transform(result.features["gsgw"][rows])
         sex = result.meta["sex"].to_numpy()[rows]
         for group, points in zip(("F", "M"), ax.collections, strict=True):

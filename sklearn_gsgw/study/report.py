@@ -61,9 +61,9 @@ FIGURE_CAPTIONS = {
                    "the number of eigenvalues.",
     "eigenfunctions": "(d) A bone surface coloured by its 2nd to 5th Laplace-Beltrami "
                       "eigenfunctions (blue negative, red positive).",
-    "group_scores": "(e) Each tested bone-side's shapes on the first two principal components "
-                    "of one descriptor (whitened, as before its MANOVA), coloured by group, "
-                    "with the test's permutation p. The scores are not adjusted for "
+    "group_scores": "(e) Each tested bone-side's shapes on the first two whitened principal "
+                    "components of one descriptor (the reduction a MANOVA is run on), coloured "
+                    "by group, with the test's permutation p. The scores are not adjusted for "
                     "covariates.",
 }
 
@@ -334,13 +334,13 @@ def _group_score_panels(result: StudyResult) -> tuple[str, list]:
     for side in result.sides:
         for bone in ordered_bones(tested.loc[tested["side"] == side, "bone"]):
             rows = _rows(result, side=side, bone=bone)
-            pca = RankCappedPCA(n_components=2).fit(result.features[descriptor][rows])
+            pca = RankCappedPCA(n_components=2)
+            scores = pca.fit_transform(result.features[descriptor][rows])
             if pca.n_components_ < 2:
                 continue
             p = tested.query("side == @side and bone == @bone")["permutation_p"].iloc[0]
             panels.append((f"{bone_label(bone)} ({side_label(side).lower()})\n"
-                           f"permutation p = {format_pvalue(p)}",
-                           pca.transform(result.features[descriptor][rows]),
+                           f"permutation p = {format_pvalue(p)}", scores,
                            result.meta[group].to_numpy()[rows]))
     return descriptor, panels
 
