@@ -11,6 +11,8 @@ is :mod:`~sklearn_gsgw.study.plotting`'s.
 
 from __future__ import annotations
 
+import difflib
+import os
 import time
 from collections.abc import Sequence
 
@@ -21,6 +23,7 @@ from .._parallel import parallel_map
 from .._version import __version__
 from ..datasets._files import listing
 from ..stats.design import covariate_encodings
+from .checks import resolution_notes, unit_notes
 from .features import check_descriptors, descriptor_estimator, descriptor_matrices
 from .group_tests import (
     TESTS,
@@ -51,20 +54,15 @@ __all__ = ["ON_ERROR", "run_study"]
 ON_ERROR = ("fail", "skip")
 
 
-def _vertex_count_spread(meta, spectra) -> float:
-    """Largest max/min ratio of the vertex count within one (side, bone) group."""
-    counts = pd.Series([s.n_vertices for s in spectra], index=meta.index, dtype=np.float64)
-    by_group = counts.groupby([meta["side"], meta["bone"]])
-    return float((by_group.max() / by_group.min()).max())
-
-
 def _validate_table(table, group_column, covariates):
     if not isinstance(table, pd.DataFrame):
         raise ValueError(f"table must be a pandas DataFrame, got {type(table).__name__}")
     missing = [c for c in ("subject", "side", "bone", "mesh", group_column, *covariates)
                if c not in table.columns]
     if missing:
-        raise ValueError(f"table is missing the column(s) {missing}; it has {list(table.columns)}")
+        raise ValueError(f"table is missing the column(s) {missing}"
+                         f"{_did_you_mean(missing, table.columns)}; it has "
+                         f"{list(table.columns)}")
     if len(table) == 0:
         raise ValueError("table has no rows")
     repeated = table[table.duplicated(["subject", "side", "bone"], keep=False)]
@@ -85,6 +83,38 @@ def _validate_table(table, group_column, covariates):
         _check_labels(table[column], f"{what} {column!r}")
     for column in covariates:
         _check_numeric_covariate(table, column)
+
+
+def _did_you_mean(missing, columns) -> str:
+    """`` (did you mean 'sex'?)`` for the missing names that match a column up to case and
+    blanks, or that :func:`difflib.get_close_matches` finds; else ``""``."""
+    columns = [c for c in columns if isinstance(c, str)]
+    folded = {c.strip().casefold(): c for c in columns}
+    guesses = []
+    for name in missing:
+        match = folded.get(str(name).strip().casefold()) or next(
+            iter(difflib.get_close_matches(str(name), columns, n=1)), None)
+        if match is not None:
+            guesses.append(f"{match!r} for {name!r}")
+    return f" (did you mean {', '.join(guesses)}?)" if guesses else ""
+
+
+def _check_mesh_files(table: pd.DataFrame) -> None:
+    """Every ``mesh`` entry that is a path must exist: an absent file is an error of the
+    table (as in :func:`~sklearn_gsgw.datasets.load_manifest`), not a mesh to skip. Relative
+    paths are read from the current folder, which is rarely the one they were written for."""
+    paths = [os.fspath(m) for m in table["mesh"] if isinstance(m, (str, os.PathLike))]
+    missing = [p for p in paths if not os.path.exists(p)]
+    if not missing:
+        return
+    hint = ""
+    if any(not os.path.isabs(p) for p in missing):
+        hint = (f"; relative paths are read from the current folder ({os.getcwd()}): make them "
+                "absolute, e.g. table['mesh'] = [str(folder / p) for p in table['mesh']] with "
+                "folder a pathlib.Path, or list the files in a manifest CSV and read it with "
+                "load_manifest, which resolves them against the manifest's folder")
+    raise ValueError(f"{len(missing)} of the {len(paths)} mesh file(s) in the table's 'mesh' "
+                     f"column do not exist: {listing(missing)}{hint}")
 
 
 def _check_labels(values: pd.Series, what: str) -> None:
@@ -378,6 +408,7 @@ def run_study(
     timings: dict[str, float] = {}
     covariates = _check_covariates(covariates)
     _validate_table(table, group_column, covariates)
+    _check_mesh_files(table)
     notes.extend(_cohort_notes(table, group_column))
     on_error = _check_choice("on_error", on_error, ON_ERROR)
     test = _check_choice("test", test, TESTS)
@@ -429,11 +460,7 @@ def run_study(
     features, names = descriptor_matrices(used_spectra, descriptors, resolution, n_eigs,
                                           mesh_names=[_mesh_label(table, i)
                                                       for i in range(len(table))])
-    spread = _vertex_count_spread(meta, spectra)
-    if "gsgw" in descriptors and spread > 1.2:
-        notes.append(f"within a bone-side, vertex counts differ up to {spread:.2f}x: the "
-                     "seed-weighted GSGW scales as (area / vertex count)^2, so it mixes mesh "
-                     "resolution into shape (compare the normalized-weighting column)")
+    flags = _mesh_set_flags(meta, spectra, group_column, descriptors, notes)
     t0 = lap("descriptors", t0)
 
     plan = plan_tests(meta, features, group_column, n_components, covariates=covariates,
@@ -454,7 +481,8 @@ def run_study(
         raise ValueError("no bone-side can be tested: "
                          + "; ".join(dict.fromkeys(f"{p['where']}: {p['note']}" for p in plan)))
     formula = model_formula(group_column, covariates)
-    records = [_record(p, o, formula, n_skipped) for p, o in zip(plan, outcomes, strict=True)]
+    records = [_record(p, o, formula, n_skipped, flags.get((p["side"], p["bone"]), ""))
+               for p, o in zip(plan, outcomes, strict=True)]
     results = add_corrections(pd.DataFrame.from_records(records))
     notes.extend(dict.fromkeys(f"{p['where']}: {p['note']}" for p in plan
                                if not p["testable"]))
@@ -499,15 +527,30 @@ def run_study(
                        example_spectrum=example, skipped=skipped, pairwise=pairwise)
 
 
-def _record(plan_item, outcome, formula, n_skipped) -> dict:
-    """One row of ``results``; an untested bone-side has NaN p-values and its note."""
+def _mesh_set_flags(meta, spectra, group_column, descriptors, notes) -> dict[tuple, str]:
+    """Add the notes of :func:`unit_notes` and :func:`resolution_notes` to ``notes``, and
+    return the short flag each flagged bone-side gets in the ``note`` column of results."""
+    units = unit_notes(meta, spectra, descriptors)
+    resolutions = resolution_notes(meta, spectra, group_column, descriptors)
+    notes.extend([*units.values(), *resolutions.values()])
+    return {key: join_notes("units? surface areas span an implausible range (see the notes)"
+                            if key in units else "",
+                            "vertex counts differ (see the notes)" if key in resolutions
+                            else "")
+            for key in {**units, **resolutions}}
+
+
+def _record(plan_item, outcome, formula, n_skipped, flag="") -> dict:
+    """One row of ``results``; an untested bone-side has NaN p-values and its note, and
+    ``flag`` (mixed units or resolutions of the bone-side) is added to the note."""
     p = plan_item
     record = dict(side=p["side"], bone=p["bone"], descriptor=p["descriptor"],
                   n_samples=len(p["rows"]),
                   n_skipped=int(n_skipped.get((p["side"], p["bone"]), 0)),
                   n_groups=p["n_groups"], group_sizes=p["group_sizes"],
                   n_components=p["n_components"], statistic=np.nan, manova_p=np.nan,
-                  permutation_p=np.nan, z=np.nan, r2=np.nan, formula=formula, note=p["note"])
+                  permutation_p=np.nan, z=np.nan, r2=np.nan, formula=formula,
+                  note=join_notes(p["note"], flag))
     if outcome is None:
         return record
     rank = outcome["rank"]
@@ -518,5 +561,5 @@ def _record(plan_item, outcome, formula, n_skipped) -> dict:
         z=outcome["z"], r2=outcome["r2"],
         note=join_notes(p["note"], f"PCA components capped at {outcome['n_components']}: "
                                    f"the descriptor matrix has numerical rank {rank}"
-                        if capped else ""))
+                        if capped else "", flag))
     return record

@@ -1,0 +1,138 @@
+"""A new user's first study: mixed units, mixed resolutions, mirrored sides, typical mistakes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sklearn_gsgw import LBOSpectrum
+from sklearn_gsgw.datasets import make_carpal_cohort
+from sklearn_gsgw.mesh import TriMesh
+from sklearn_gsgw.study import run_study
+from sklearn_gsgw.study.checks import resolution_notes, unit_notes
+from sklearn_gsgw.study.features import descriptor_matrices
+
+FAST = dict(n_permutations=19, sensitivity=None, n_components=2, random_state=0)
+
+
+@pytest.fixture(scope="module")
+def right_hamates():
+    """6 right hamates (3 F, 3 M) of 302 vertices, with the cohort's default sex effects."""
+    table = make_carpal_cohort(n_female=3, n_male=3, n_vertices=302, bones=["ham"])
+    return table[table["side"] == "R"].reset_index(drop=True)
+
+
+def _scaled(table, subjects, factor):
+    """A copy of ``table`` whose meshes of ``subjects`` are scaled by ``factor``."""
+    out = table.copy()
+    hit = out["subject"].isin(subjects)
+    out.loc[hit, "mesh"] = [m.with_vertices(m.vertices * factor) for m in out.loc[hit, "mesh"]]
+    return out
+
+
+def test_meshes_in_metres_among_millimetres_get_a_units_note(right_hamates):
+    """Two subjects exported in metres: a note asks "units?" and names them; before, the
+    study reported the seed GSGW's scale difference as a shape difference, silently."""
+    mixed = _scaled(right_hamates, ["90001", "90005"], 1e-3)
+    result = run_study(mixed, "sex", **FAST)
+    units = [n for n in result.notes if "units?" in n]
+    assert len(units) == 1
+    assert units[0].startswith("Right wrist, Hamate: units?")
+    assert "subject(s) 90001, 90005" in units[0] and "2 of 6 meshes" in units[0]
+    assert "mesh.with_vertices(mesh.vertices * 1000)" in units[0]
+    assert result.results["note"].str.contains("units?", regex=False).all()
+    assert all(mixed["mesh"].iloc[i] is m for i, m in enumerate(mixed["mesh"]))  # no copy made
+
+
+def test_the_units_check_is_scale_invariant_and_ignores_real_size_differences(right_hamates):
+    """The whole cohort in metres or micrometres is not flagged, nor is a 40 % size
+    difference between the groups (a legitimate finding), nor the default 9 %."""
+    spectra = LBOSpectrum(n_eigs=5).fit_transform(right_hamates["mesh"].tolist())
+    meta = right_hamates.drop(columns=["mesh"])
+    assert unit_notes(meta, spectra, ("gsgw",)) == {}
+    for factor in (1e-3, 1e3):
+        scaled = [s.with_vertices(s.vertices * factor) if hasattr(s, "with_vertices") else s
+                  for s in _scaled(right_hamates, list(right_hamates["subject"]), factor)["mesh"]]
+        assert unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(scaled), ("gsgw",)) == {}
+    bigger = _scaled(right_hamates, ["90004", "90005", "90006"], 1.4)
+    assert unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(bigger["mesh"].tolist()),
+                      ("gsgw",)) == {}
+    # one subject in micrometres is flagged whatever unit the others are in
+    for base in (1e-3, 1.0, 1e3):
+        odd = _scaled(_scaled(right_hamates, list(right_hamates["subject"]), base),
+                      ["90002"], 1e3)
+        notes = unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(odd["mesh"].tolist()),
+                           ("gsgw", "hks"))
+        assert list(notes) == [("R", "ham")]
+        assert "1 of 6 meshes are about" in notes[("R", "ham")]
+        assert "subject(s) 90002" in notes[("R", "ham")]
+        assert "the GSGW, HKS column(s) mostly measure the unit" in notes[("R", "ham")]
+
+
+def test_a_resolution_spread_note_names_the_bone_side_and_a_group_confound(right_hamates):
+    """Before, one global note ("within a bone-side, vertex counts differ up to 3x ...
+    compare the normalized-weighting column") named no bone-side and gave advice that does
+    not hold when the resolution differs between the groups: then every descriptor,
+    normalized GSGW and GPS included, can differ by resolution alone."""
+    fine = make_carpal_cohort(n_female=3, n_male=3, n_vertices=902, bones=["ham"])
+    fine = fine[fine["side"] == "R"].reset_index(drop=True)
+    confounded = right_hamates.copy()
+    males = confounded["sex"] == "M"
+    confounded.loc[males, "mesh"] = fine.loc[males, "mesh"]
+    result = run_study(confounded, "sex", **FAST)
+    notes = [n for n in result.notes if "vertex counts" in n]
+    assert len(notes) == 1 and notes[0].startswith("Right wrist, Hamate: vertex counts range "
+                                                   "from 302 to 902")
+    assert "differs between the groups (F: 302, M: 902)" in notes[0]
+    assert "remesh" in notes[0]
+    assert result.results["note"].str.contains("vertex counts differ").all()
+    # the same spread, unrelated to the groups: the seed-weighting part only
+    mixed = right_hamates.copy()
+    one_each = [0, 3]  # one fine mesh per group: both groups' median stays at 302
+    mixed.loc[one_each, "mesh"] = fine.loc[one_each, "mesh"]
+    spectra = LBOSpectrum(n_eigs=5).fit_transform(mixed["mesh"].tolist())
+    only = resolution_notes(mixed.drop(columns=["mesh"]), spectra, "sex", ("gps",))
+    assert list(only) == [("R", "ham")]
+    assert "between the groups" not in only[("R", "ham")]
+    assert "(area / vertex count)^2" not in only[("R", "ham")]  # no seed GSGW requested
+
+
+def test_the_spectrum_and_descriptors_do_not_see_a_mirror_image(right_hamates):
+    """A left bone mirrored to look like a right one has the same descriptors (what
+    docs/study.md says about pooling sides), with or without reversing the faces."""
+    mesh = right_hamates["mesh"].iloc[0]
+    mirrored = mesh.with_vertices(mesh.vertices * [-1.0, 1.0, 1.0])
+    flipped = TriMesh(mirrored.vertices, mesh.faces[:, ::-1], "flipped")
+    spectra = LBOSpectrum(n_eigs=11).fit_transform([mesh, mirrored, flipped])
+    features, _ = descriptor_matrices(spectra, ("gsgw", "gps", "hks", "wks"), 10, 11)
+    for key, X in features.items():
+        np.testing.assert_allclose(X[1:], np.broadcast_to(X[0], X[1:].shape), rtol=1e-9,
+                                   err_msg=key)
+
+
+def test_a_misspelt_column_is_named_with_a_suggestion(right_hamates):
+    with pytest.raises(ValueError, match=r"missing the column\(s\) \['Sex'\] \(did you mean "
+                                         r"'sex' for 'Sex'\?\)"):
+        run_study(right_hamates, "Sex", **FAST)
+    with pytest.raises(ValueError, match=r"\['agee'\] \(did you mean 'age' for 'agee'\?\)"):
+        run_study(right_hamates, "sex", covariates=["agee"], **FAST)
+    with pytest.raises(ValueError, match=r"missing the column\(s\) \['injured'\]; it has"):
+        run_study(right_hamates, "injured", **FAST)
+
+
+def test_relative_mesh_paths_are_refused_before_any_solve_with_what_to_do(right_hamates,
+                                                                           tmp_path,
+                                                                           monkeypatch):
+    """Paths relative to another folder: before, the first solve failed with
+    "meshes/m0.off: no such file" (and on_error="skip" left every mesh out, then failed);
+    now one error counts and lists them and says how to resolve them."""
+    table = right_hamates.copy()
+    table["mesh"] = [f"meshes/m{i}.off" for i in range(len(table))]
+    monkeypatch.chdir(tmp_path)
+    for on_error in ("fail", "skip"):
+        with pytest.raises(ValueError, match=r"^6 of the 6 mesh file\(s\) in the table's 'mesh' "
+                                             r"column do not exist: meshes/m0.off, .*relative "
+                                             r"paths are read from the current folder .*"
+                                             r"load_manifest") as info:
+            run_study(table, "sex", on_error=on_error, **FAST)
+        assert str(tmp_path) in str(info.value)
