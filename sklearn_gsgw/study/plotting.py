@@ -8,6 +8,7 @@ need a display nor leak into a notebook's figure manager.
 from __future__ import annotations
 
 import io
+import textwrap
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -23,6 +24,13 @@ __all__ = [
     "plot_kernel_bank",
     "plot_sensitivity",
 ]
+
+
+def _wrapped(text: str, width: int) -> str:
+    """``text`` with every line wrapped at ``width`` characters (long words, such as bone
+    names joined by underscores, broken too), so that a title or legend entry stays
+    within its panel instead of running into its neighbour or off the figure."""
+    return "\n".join(textwrap.fill(line, width) or line for line in str(text).split("\n"))
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -69,7 +77,7 @@ def plot_gsgw_codes(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], *,
     for ax, (title, codes) in zip(axes, panels, strict=True):
         values = [np.asarray(v, dtype=np.float64) for v in codes.values()]
         for (label, _), v in zip(codes.items(), values, strict=True):
-            ax.plot(np.arange(1, v.size + 1), v, linewidth=1.0, label=label)
+            ax.plot(np.arange(1, v.size + 1), v, linewidth=1.0, label=_wrapped(label, 48))
         if log_scale:
             positive = all(np.all(v > 0) for v in values)
             if positive:
@@ -77,7 +85,7 @@ def plot_gsgw_codes(panels: Sequence[tuple[str, Mapping[str, np.ndarray]]], *,
             else:
                 tiny = min(np.abs(v[v != 0]).min() for v in values if np.any(v != 0))
                 ax.set_yscale("symlog", linthresh=tiny)
-        ax.set_title(title)
+        ax.set_title(_wrapped(title, 60))
         ax.set_xlabel("GSGW feature index")
         ax.set_ylabel("GSGW code")
         ax.set_xlim(1, max(v.size for v in values))
@@ -121,7 +129,7 @@ def plot_group_scores(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], *,
             ax.scatter(scores[mine, 0], scores[mine, 1], s=22, color=colours[i],
                        marker=markers[i % len(markers)], label=str(group), alpha=0.85,
                        edgecolors="none")
-        ax.set_title(title, fontsize="small")
+        ax.set_title(_wrapped(title, 32), fontsize="small")
         ax.set_xlabel(axis_labels[0], fontsize="small")
         ax.set_ylabel(axis_labels[1], fontsize="small")
         ax.tick_params(labelsize="x-small")
@@ -211,7 +219,7 @@ def plot_sensitivity(table, *, title: str = "MANOVA p") -> Figure:
         ax.text(j, i, f"{p:.2g}", ha="center", va="center", fontsize=7,
                 color="white" if dark else "black")
     figure.colorbar(image, ax=ax, label="MANOVA p")
-    ax.set_title(title)
+    ax.set_title(_wrapped(title, 60))
     return figure
 
 
@@ -256,5 +264,5 @@ def plot_eigenfunctions(spectrum, indices: Sequence[int] = (1, 2, 3, 4), *,
         ax.set_axis_off()
         ax.set_title(rf"$\varphi_{{{index + 1}}}$, $\lambda$ = {spectrum.eigenvalues[index]:.3g}")
     if title:
-        figure.suptitle(title)
+        figure.suptitle(_wrapped(title, 80))
     return figure
