@@ -146,12 +146,21 @@ def _crash_message(exc: BaseException, items: list, markers: str, received: int)
             f"({type(exc).__name__}: {exc})")
 
 
+@contextmanager
 def _progress(iterable, *, total: int, verbose: int, desc: str):
+    """``iterable``, wrapped in a tqdm bar when ``verbose > 0``; the bar is closed when the
+    block exits, also by an exception (Ctrl-C, a mesh's error), so that what is printed
+    next starts on a line of its own instead of after the bar's last state."""
     if verbose <= 0:
-        return iterable
+        yield iterable
+        return
     from tqdm.auto import tqdm
 
-    return tqdm(iterable, total=total, desc=desc or None, unit="mesh")
+    bar = tqdm(iterable, total=total, desc=desc or None, unit="mesh")
+    try:
+        yield bar
+    finally:
+        bar.close()
 
 
 def parallel_map(
@@ -206,8 +215,9 @@ def parallel_map(
     with one_blas_thread_in_caller():
         if effective_n_jobs(n_jobs) == 1:
             task = _Task(func, caller, None)
-            return [task(position, item) for position, item in
-                    _progress(enumerate(items), total=len(items), verbose=verbose, desc=desc)]
+            with _progress(enumerate(items), total=len(items), verbose=verbose,
+                           desc=desc) as progress:
+                return [task(position, item) for position, item in progress]
         markers = tempfile.mkdtemp(prefix="sklearn-gsgw-tasks-")
         try:
             return _parallel_run(_Task(func, caller, markers), items, n_jobs, verbose, desc,
@@ -223,8 +233,9 @@ def _parallel_run(task, items, n_jobs, verbose, desc, markers):
     generator = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(task)(position, item) for position, item in enumerate(items))
     try:
-        for result in _progress(generator, total=len(items), verbose=verbose, desc=desc):
-            results.append(result)
+        with _progress(generator, total=len(items), verbose=verbose, desc=desc) as progress:
+            for result in progress:
+                results.append(result)
     except TerminatedWorkerError as exc:
         raise TerminatedWorkerError(_crash_message(exc, items, markers, len(results))) from exc
     return results
