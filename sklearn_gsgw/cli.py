@@ -179,7 +179,7 @@ def _run_and_report(table, args, **study_options) -> int:
     from .study import run_study, write_report
     from .study.report import check_report_folder
 
-    check_report_folder(args.out, overwrite=args.overwrite)  # before the long run
+    check_report_folder(args.out, overwrite=args.overwrite, writable=True)  # before the run
     verbose = 0 if args.quiet else 1
     result = run_study(table, n_jobs=args.n_jobs, random_state=args.seed, verbose=verbose,
                        **study_options)

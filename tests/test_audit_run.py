@@ -3,9 +3,51 @@ SIGTERM), the output and cache folders checked before the run, and write failure
 
 from __future__ import annotations
 
-import pytest
+import errno
+import os
+from pathlib import Path
 
+import pytest
+from test_cli import write_database
+from threadpoolctl import threadpool_limits
+
+import sklearn_gsgw.study.report as report_module
 from sklearn_gsgw._parallel import parallel_map
+from sklearn_gsgw.cli import main
+from sklearn_gsgw.datasets import make_carpal_cohort
+from sklearn_gsgw.study import run_study, write_report
+from sklearn_gsgw.study.report import check_report_folder
+
+FAST = dict(descriptors=("gps",), n_eigs=8, resolution=3, n_permutations=9,
+            sensitivity=None)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    with threadpool_limits(limits=1):
+        yield
+
+
+@pytest.fixture(scope="module")
+def table():
+    return make_carpal_cohort(n_female=3, n_male=3, n_vertices=102, bones=["lun", "ham"])
+
+
+@pytest.fixture(scope="module")
+def database(table, tmp_path_factory):
+    root = tmp_path_factory.mktemp("database")
+    return root, write_database(root, table)
+
+
+def _study_argv(database, out, *options):
+    root, metadata = database
+    return ["study", str(root), "--metadata", str(metadata), "--out", str(out), "--quiet",
+            "--no-figures", "--descriptors", "gps", "--n-eigs", "8", "--resolution", "3",
+            "--n-permutations", "9", "--n-jobs", "1", *options]
+
+
+def _no_run(*args, **kwargs):
+    raise AssertionError("the study ran although its output could not be written")
 
 
 def _interrupt_at(item):
@@ -25,3 +67,56 @@ def test_progress_bar_is_closed_when_interrupted(capsys):
         pytest.fail("KeyboardInterrupt was not raised")
     assert "LBO spectra" in err
     assert err.endswith("\n"), repr(err[-80:])
+
+
+# --------------------------------------------------------------------------- output folder
+
+
+def test_an_unwritable_output_folder_is_refused_before_the_run(database, tmp_path, monkeypatch,
+                                                               capsys):
+    # before: the check passed (the folder did not exist yet), the whole study ran, and only
+    # write_report failed, with "[Errno 20] Not a directory" (or 30, read-only file system)
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("not a folder")
+    monkeypatch.setattr("sklearn_gsgw.study.run_study", _no_run)
+    assert main(_study_argv(database, a_file / "report")) == 1
+    err = capsys.readouterr().err
+    assert f"{a_file / 'report'}: cannot write the report there" in err
+    assert "Traceback" not in err
+
+
+def test_the_writability_check_leaves_no_trace(tmp_path):
+    out = tmp_path / "new" / "nested" / "report"
+    assert check_report_folder(out, writable=True) == out
+    assert list(tmp_path.iterdir()) == []  # the folders made for the probe are gone again
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    check_report_folder(existing, writable=True)
+    assert list(existing.iterdir()) == []
+
+
+def test_a_path_with_spaces_and_non_ascii_characters_works(database, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = Path("résultats poignet") / "étude 1"  # relative, with a space and accents
+    assert main(_study_argv(database, out)) == 0
+    assert (tmp_path / out / "report.html").is_file()
+
+
+def test_a_failed_write_names_the_file_and_says_the_report_is_incomplete(table, tmp_path,
+                                                                        monkeypatch):
+    # before: a full disk gave "[Errno 28] No space left on device", naming no file
+    result = run_study(table, **FAST)
+    original = report_module._atomic_write
+
+    def disk_full_at_parameters(path, payload):
+        if path.name == "parameters.json":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        original(path, payload)
+
+    monkeypatch.setattr(report_module, "_atomic_write", disk_full_at_parameters)
+    out = tmp_path / "out"
+    with pytest.raises(OSError, match="incomplete") as info:
+        write_report(result, out, figures=False)
+    assert info.value.errno == errno.ENOSPC
+    assert str(out / "parameters.json") in str(info.value)
+    assert not (out / "report.html").exists()

@@ -27,6 +27,7 @@ import html
 import json
 import os
 import re
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -524,6 +525,16 @@ def _atomic_write(path: Path, payload: bytes) -> None:
             temporary.unlink()
 
 
+def _write_error(exc: OSError, path: Path, out: Path) -> OSError:
+    """``exc`` as an OSError (same errno) that names the file and says the report is
+    incomplete: without it a full disk read only '[Errno 28] No space left on device'."""
+    error = OSError(f"{path}: could not be written ({exc.strerror or exc}); the report in "
+                    f"{out} is incomplete (no report.html): free space or choose another "
+                    "folder, then write it again (overwrite=True, gsgw --overwrite)")
+    error.errno = exc.errno
+    return error
+
+
 def _stale_files(out: Path, written: dict) -> list[Path]:
     """Report files of an earlier run in ``out`` that this run did not write."""
     candidates = [*out.glob("*"), *out.glob("figures/*")]
@@ -532,7 +543,7 @@ def _stale_files(out: Path, written: dict) -> list[Path]:
             and path.relative_to(out).as_posix() not in written]
 
 
-def check_report_folder(out_dir, *, overwrite: bool = False) -> Path:
+def check_report_folder(out_dir, *, overwrite: bool = False, writable: bool = False) -> Path:
     """``out_dir`` as a Path if a report may be written there, else a ValueError.
 
     Parameters
@@ -540,6 +551,11 @@ def check_report_folder(out_dir, *, overwrite: bool = False) -> Path:
     out_dir : str or path
     overwrite : bool, default=False
         Whether a report already in the folder may be replaced.
+    writable : bool, default=False
+        Also check that the folder can be created and a file written in it (a probe
+        file, removed at once; folders created for the check are removed again), so
+        that a read-only or mistyped location is refused before a long run rather
+        than after it.
 
     Returns
     -------
@@ -550,6 +566,9 @@ def check_report_folder(out_dir, *, overwrite: bool = False) -> Path:
     ValueError
         If ``out_dir`` is a file, or holds a report (``report.html``, ``report.md`` or
         ``results.csv``) and ``overwrite`` is False.
+    OSError
+        With ``writable=True``, if the folder cannot be created or written to (a
+        read-only file system, no permission, a file in the path), naming the folder.
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -558,7 +577,30 @@ def check_report_folder(out_dir, *, overwrite: bool = False) -> Path:
     if existing and not overwrite:
         raise ValueError(f"{out}: already holds a report ({', '.join(existing)}); choose "
                          "another folder or pass overwrite=True (gsgw --overwrite)")
+    if writable:
+        _check_writable(out)
     return out
+
+
+def _check_writable(out: Path) -> None:
+    """An OSError naming ``out`` unless a file can be written in it (created if needed;
+    the folders created for the check are removed again, so the check leaves no trace)."""
+    created = [folder for folder in (out, *out.parents) if not folder.exists()]
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out, prefix=".gsgw-write-check-"):
+            pass
+    except OSError as exc:
+        error = OSError(f"{out}: cannot write the report there "
+                        f"({exc.strerror or exc}); choose another output folder")
+        error.errno = exc.errno
+        raise error from exc
+    finally:
+        for folder in created:  # innermost first; only the empty ones this check made
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
 
 def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int = 100,
@@ -591,6 +633,10 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
     ------
     ValueError
         If ``out_dir`` is a file, or already holds a report and ``overwrite`` is False.
+    OSError
+        If a file cannot be written (a full disk, a read-only folder): the message names
+        the file and says that the report is incomplete (``report.html`` is written
+        last, so it is absent).
     """
     from .plotting import figure_to_png
 
@@ -602,8 +648,11 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
 
     def save(name, text=None, data=None):
         path = out / name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _atomic_write(path, data if data is not None else text.encode("utf-8"))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _atomic_write(path, data if data is not None else text.encode("utf-8"))
+        except OSError as exc:
+            raise _write_error(exc, path, out) from exc
         written[name] = path
 
     save("results.csv", result.results.to_csv(index=False))
