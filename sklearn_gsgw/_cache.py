@@ -20,14 +20,16 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 import threading
 from collections import OrderedDict
+from pathlib import Path
 
 import numpy as np
 from sklearn.utils.validation import check_memory
 
-__all__ = ["SpectrumCache", "cached", "check_memory", "file_digest", "mesh_digest",
-           "spectrum_cache"]
+__all__ = ["SpectrumCache", "cached", "check_memory", "check_writable_folder", "file_digest",
+           "mesh_digest", "spectrum_cache"]
 
 #: Default bound of :data:`spectrum_cache`: 1 GiB of eigenvectors and vertex areas.
 DEFAULT_CACHE_BYTES = 2**30
@@ -62,6 +64,50 @@ def cached(memory, func, *, ignore=()):
     if isinstance(memory, os.PathLike):
         memory = os.fspath(memory)
     return check_memory(memory).cache(func, ignore=list(ignore))
+
+
+def check_writable_folder(folder, *, what: str, hint: str) -> Path:
+    """``folder`` as a Path if it can be created and a file written in it, else an OSError.
+
+    The check creates the missing folders, writes and removes a probe file, and removes
+    the folders it created, so it leaves no trace. It is meant to run before a long
+    computation whose results go to ``folder`` (a report, a disk cache): a read-only
+    file system or a file in the path is then refused at once, not after the run.
+
+    Parameters
+    ----------
+    folder : str or path
+    what : str
+        What goes there, for the message (``"the report"``, ``"the spectrum cache"``).
+    hint : str
+        What to do instead, for the message.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    OSError
+        With the errno of the failure and a message naming ``folder`` and ``what``.
+    """
+    folder = Path(folder)
+    created = [path for path in (folder, *folder.parents) if not path.exists()]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder, prefix=".gsgw-write-check-"):
+            pass
+    except OSError as exc:
+        error = OSError(f"{folder}: cannot write {what} there ({exc.strerror or exc}); {hint}")
+        error.errno = exc.errno
+        raise error from exc
+    finally:
+        for path in created:  # innermost first; rmdir removes only the empty ones made here
+            try:
+                path.rmdir()
+            except OSError:
+                break
+    return folder
 
 
 class SpectrumCache:

@@ -241,6 +241,11 @@ def _load_study_table(args):
 
 
 def _study(args) -> int:
+    from ._cache import check_writable_folder
+
+    if args.cache is not None:  # before the run: else every mesh fails (or is skipped) on it
+        check_writable_folder(args.cache, what="the spectrum cache",
+                              hint="choose another --cache folder")
     table = _load_study_table(args)
     return _run_and_report(
         table, args, group_column=args.group_column, descriptors=args.descriptors,

@@ -120,3 +120,22 @@ def test_a_failed_write_names_the_file_and_says_the_report_is_incomplete(table, 
     assert info.value.errno == errno.ENOSPC
     assert str(out / "parameters.json") in str(info.value)
     assert not (out / "report.html").exists()
+
+
+# --------------------------------------------------------------------------- cache folder
+
+
+@pytest.mark.parametrize("on_error", ["fail", "skip"])
+def test_an_unusable_cache_folder_is_refused_before_the_run(database, tmp_path, monkeypatch,
+                                                            capsys, on_error):
+    # before: every mesh failed on the cache folder and the message blamed the first mesh
+    # file ("<root>/.../x_cap_L.iv: [Errno 20] Not a directory: '<cache>/joblib'"); with
+    # --on-error skip all meshes were skipped as "could not be read or solved"
+    a_file = tmp_path / "cache.txt"
+    a_file.write_text("not a folder")
+    monkeypatch.setattr("sklearn_gsgw.study.run_study", _no_run)
+    argv = _study_argv(database, tmp_path / "out", "--cache", str(a_file), "--on-error", on_error)
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert f"{a_file}: cannot write the spectrum cache there" in err
+    assert "--cache" in err and ".iv" not in err

@@ -27,13 +27,13 @@ import html
 import json
 import os
 import re
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .._cache import check_writable_folder
 from .names import DESCRIPTORS, bone_label, ordered_bones, side_label
 from .result import StudyResult
 
@@ -578,29 +578,8 @@ def check_report_folder(out_dir, *, overwrite: bool = False, writable: bool = Fa
         raise ValueError(f"{out}: already holds a report ({', '.join(existing)}); choose "
                          "another folder or pass overwrite=True (gsgw --overwrite)")
     if writable:
-        _check_writable(out)
+        check_writable_folder(out, what="the report", hint="choose another output folder")
     return out
-
-
-def _check_writable(out: Path) -> None:
-    """An OSError naming ``out`` unless a file can be written in it (created if needed;
-    the folders created for the check are removed again, so the check leaves no trace)."""
-    created = [folder for folder in (out, *out.parents) if not folder.exists()]
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out, prefix=".gsgw-write-check-"):
-            pass
-    except OSError as exc:
-        error = OSError(f"{out}: cannot write the report there "
-                        f"({exc.strerror or exc}); choose another output folder")
-        error.errno = exc.errno
-        raise error from exc
-    finally:
-        for folder in created:  # innermost first; only the empty ones this check made
-            try:
-                folder.rmdir()
-            except OSError:
-                break
 
 
 def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int = 100,
