@@ -64,6 +64,17 @@ def _name_list(text: str) -> tuple[str, ...]:
     return names
 
 
+def _regex(text: str) -> str:
+    import re
+
+    try:
+        re.compile(text)
+    except re.error as exc:
+        raise argparse.ArgumentTypeError(
+            f"not a valid regular expression ({exc}): {text!r}") from None
+    return text
+
+
 def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> None:
     parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR",
                         help=f"folder for report.md, report.html, CSV files and figures "
@@ -119,7 +130,7 @@ def _build_parser() -> argparse.ArgumentParser:
     study.add_argument("--metadata", type=Path, default=None, metavar="CSV",
                        help="CSV with a 'subject' column and the group column (optional for "
                             "a manifest that has the group column)")
-    study.add_argument("--pattern", default=None, metavar="REGEX",
+    study.add_argument("--pattern", type=_regex, default=None, metavar="REGEX",
                        help="regular expression matched in full by the file names, with "
                             "named groups subject, bone and side, e.g. "
                             "'(?P<subject>\\d+)_(?P<side>[LR])_(?P<bone>\\w+)_Mesh\\.vtk'")

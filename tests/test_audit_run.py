@@ -139,3 +139,14 @@ def test_an_unusable_cache_folder_is_refused_before_the_run(database, tmp_path, 
     err = capsys.readouterr().err
     assert f"{a_file}: cannot write the spectrum cache there" in err
     assert "--cache" in err and ".iv" not in err
+
+
+# --------------------------------------------------------------------------- usage errors
+
+
+def test_an_invalid_pattern_is_a_usage_error(tmp_path, capsys):
+    # before: re.error reached Python, which printed a traceback (exit status 1)
+    assert main(["study", str(tmp_path), "--pattern", "(?P<subject>\\d+"]) == 2
+    err = capsys.readouterr().err
+    assert "argument --pattern: not a valid regular expression" in err
+    assert "Traceback" not in err
