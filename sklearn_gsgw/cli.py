@@ -7,14 +7,18 @@
 
 Exit status: 0 on success, 2 for usage errors (bad options), 1 for the project's input
 errors (``ValueError``, ``OSError``: unreadable files, invalid meshes, missing metadata),
-each with one message on stderr and no traceback. Any other exception is a bug and shows
-its traceback.
+each with one message on stderr and no traceback, 130 for Ctrl-C and 143 for SIGTERM
+(the worker processes are stopped first). Any other exception is a bug and shows its
+traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 from ._version import __version__
@@ -300,6 +304,37 @@ def _describe(args) -> int:
 COMMANDS = {"demo": _demo, "study": _study, "describe": _describe}
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that the workers are stopped and the files closed."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated
+
+
+@contextmanager
+def _sigterm_raises():
+    """While a command runs, SIGTERM (``kill PID``, a scheduler's time limit) raises
+    :class:`_Terminated` instead of ending the process at once, which left the worker
+    processes running and the temporary files in place; the previous handler is restored
+    afterwards. Only the main thread can set a handler; elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted(args, what: str) -> str:
+    message = f"{PROG}: {what}; no report was completed"
+    if getattr(args, "cache", None) is not None:
+        message += f" (the spectra solved so far are kept in {args.cache} for a rerun)"
+    return message
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``gsgw`` with ``argv`` (default: ``sys.argv[1:]``) and return the exit status."""
     parser = _build_parser()
@@ -308,10 +343,14 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         return int(exc.code or 0)
     try:
-        return COMMANDS[args.command](args)
+        with _sigterm_raises():
+            return COMMANDS[args.command](args)
     except DATA_ERRORS as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 1
+    except _Terminated:
+        print(_interrupted(args, "terminated (SIGTERM)"), file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
+        print(_interrupted(args, "interrupted"), file=sys.stderr)
         return 130

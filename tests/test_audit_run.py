@@ -3,8 +3,15 @@ SIGTERM), the output and cache folders checked before the run, and write failure
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
+import select
+import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -44,6 +51,9 @@ def _study_argv(database, out, *options):
     return ["study", str(root), "--metadata", str(metadata), "--out", str(out), "--quiet",
             "--no-figures", "--descriptors", "gps", "--n-eigs", "8", "--resolution", "3",
             "--n-permutations", "9", "--n-jobs", "1", *options]
+
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _no_run(*args, **kwargs):
@@ -150,3 +160,62 @@ def test_an_invalid_pattern_is_a_usage_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "argument --pattern: not a valid regular expression" in err
     assert "Traceback" not in err
+
+
+# --------------------------------------------------------------------------- signals
+
+
+def _alive_in_session(session: int) -> list[str]:
+    """Processes of the session that are still running (zombies excluded: whether they are
+    reaped at once depends on the machine's init process)."""
+    ps = subprocess.run(["ps", "-s", str(session), "-o", "pid=,stat="], capture_output=True,
+                        text=True, check=False)
+    return [line for line in ps.stdout.splitlines() if line.split()[1:2] != ["Z"]]
+
+
+def _wait_for_progress(process, deadline: float) -> str:
+    """Read stderr until the spectra's bar has ticked at least once."""
+    seen = b""
+    while time.monotonic() < deadline and process.poll() is None:
+        ready, _, _ = select.select([process.stderr], [], [], deadline - time.monotonic())
+        if ready:
+            seen += os.read(process.stderr.fileno(), 4096)
+        if b"LBO spectra" in seen and b"mesh/s]" in seen:
+            return seen.decode(errors="replace")
+    pytest.fail(f"no progress within the time limit: {seen[-500:]!r}")
+
+
+@pytest.mark.skipif(sys.platform == "win32" or not hasattr(os, "killpg")
+                    or shutil.which("ps") is None, reason="POSIX signals, sessions and ps")
+@pytest.mark.parametrize(("signum", "n_jobs", "status", "word"), [
+    (getattr(signal, "SIGTERM", None), 2, 143, "terminated"),
+    (getattr(signal, "SIGINT", None), 1, 130, "interrupted"),
+])
+def test_a_signal_during_the_spectra_stops_the_run_and_its_workers(tmp_path, signum, n_jobs,
+                                                                   status, word):
+    # before (SIGTERM): the process died at once (status -15), leaving the loky workers
+    # running, idle, until their timeout, and the task-marker folder in the temp folder
+    out = tmp_path / "report"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "sklearn_gsgw", "demo", "--quick", "--no-figures", "--out",
+         str(out), "--n-jobs", str(n_jobs)], cwd=REPO, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        _wait_for_progress(process, time.monotonic() + 60)
+        process.send_signal(signum)
+        start = time.monotonic()
+        rest = process.communicate(timeout=20)[1].decode(errors="replace")
+        stopped_after = time.monotonic() - start
+        assert process.returncode == status, rest[-500:]
+        assert stopped_after < 10
+        assert f"gsgw: {word}" in rest and "Traceback" not in rest
+        assert not (out / "report.html").exists()
+        deadline = time.monotonic() + 5
+        while _alive_in_session(process.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _alive_in_session(process.pid) == []
+    finally:
+        if process.poll() is None or _alive_in_session(process.pid):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
