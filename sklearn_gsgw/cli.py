@@ -196,13 +196,30 @@ def _run_and_report(table, args, **study_options) -> int:
 
     check_report_folder(args.out, overwrite=args.overwrite, writable=True)  # before the run
     verbose = 0 if args.quiet else 1
+    _status(args, _cohort_line(table))
     result = run_study(table, n_jobs=args.n_jobs, random_state=args.seed, verbose=verbose,
                        **study_options)
+    _status(args, f"writing the report{'' if args.no_figures else ' and its figures'} "
+                  f"to {args.out}")
     files = write_report(result, args.out, figures=not args.no_figures,
                          overwrite=args.overwrite)
     if not args.quiet:
         _print_summary(result, files)
     return 0
+
+
+def _status(args, text: str) -> None:
+    """A stage of the run, on stderr with the progress bars (nothing with --quiet)."""
+    if not args.quiet:
+        print(f"{PROG}: {text}", file=sys.stderr, flush=True)
+
+
+def _cohort_line(table) -> str:
+    """What the run is about to process: meshes, subjects, bones and sides."""
+    counts = {column: table[column].nunique() for column in ("subject", "bone", "side")
+              if column in table.columns}
+    what = ", ".join(f"{n} {column}{'s' if n != 1 else ''}" for column, n in counts.items())
+    return f"{len(table)} meshes ({what}); computing the spectra, then the tests"
 
 
 def _print_summary(result, files) -> None:

@@ -132,6 +132,23 @@ def test_a_failed_write_names_the_file_and_says_the_report_is_incomplete(table, 
     assert not (out / "report.html").exists()
 
 
+# --------------------------------------------------------------------------- feedback
+
+
+def test_the_run_says_what_it_processes_and_when_it_writes_the_report(database, tmp_path,
+                                                                       capsys):
+    # before: nothing said how many meshes were found, and the report (seconds to minutes
+    # of figures on a large cohort) was written in silence after the last progress bar
+    argv = [a for a in _study_argv(database, tmp_path / "out") if a != "--quiet"]
+    assert main(argv) == 0
+    out, err = capsys.readouterr()
+    assert "gsgw: 24 meshes (6 subjects, 2 bones, 2 sides)" in err
+    assert f"gsgw: writing the report to {tmp_path / 'out'}" in err
+    assert "gsgw:" not in out  # stage lines on stderr, the summary on stdout
+    assert main([*_study_argv(database, tmp_path / "quiet")]) == 0
+    assert "gsgw:" not in capsys.readouterr().err
+
+
 # --------------------------------------------------------------------------- cache folder
 
 
