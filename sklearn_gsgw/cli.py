@@ -205,7 +205,21 @@ def _run_and_report(table, args, **study_options) -> int:
                          overwrite=args.overwrite)
     if not args.quiet:
         _print_summary(result, files)
+    _warn_skipped(result.skipped, len(table), files["skipped.csv"])
     return 0
+
+
+def _warn_skipped(skipped, n_meshes: int, listing: Path, shown: int = 3) -> None:
+    """One summary on stderr of the meshes that on_error='skip' left out (also with
+    --quiet: the study has fewer meshes than the data), the first few with their reason."""
+    if skipped.empty:
+        return
+    lines = [f"{PROG}: warning: {len(skipped)} of {n_meshes} meshes could not be read or "
+             f"solved and were left out; all are listed in {listing}"]
+    lines += [f"  {reason}" for reason in skipped["reason"].head(shown)]
+    if len(skipped) > shown:
+        lines.append(f"  ... and {len(skipped) - shown} more")
+    print("\n".join(lines), file=sys.stderr)
 
 
 def _status(args, text: str) -> None:

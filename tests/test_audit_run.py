@@ -149,6 +149,23 @@ def test_the_run_says_what_it_processes_and_when_it_writes_the_report(database, 
     assert "gsgw:" not in capsys.readouterr().err
 
 
+def test_skipped_meshes_are_summarised_on_stderr_even_when_quiet(table, tmp_path, capsys):
+    # before: with --on-error skip, 30 of 360 truncated files were left out without a word
+    # on the terminal (only skipped.csv and the report's notes said so)
+    root = tmp_path / "database"
+    metadata = write_database(root, table)
+    broken = sorted(root.rglob("*.iv"))[:5]
+    for path in broken:
+        path.write_text(path.read_text()[:300])
+    argv = _study_argv((root, metadata), tmp_path / "out", "--on-error", "skip")
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert f"gsgw: warning: 5 of {len(table)} meshes could not be read or solved" in err
+    assert str(tmp_path / "out" / "skipped.csv") in err
+    assert str(broken[0]) in err and "... and 2 more" in err
+    assert len(err.splitlines()) == 5  # one summary, not one warning per mesh
+
+
 # --------------------------------------------------------------------------- cache folder
 
 
