@@ -98,7 +98,9 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
                         help="random seed of the permutation tests (default: 0)")
     parser.add_argument("--no-figures", action="store_true",
                         help="write tables only, without the PNG figures")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bars, stage lines or summary (warnings and errors "
+                             "are still shown on stderr)")
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -168,7 +170,9 @@ def _build_parser() -> argparse.ArgumentParser:
                        choices=("wilks", "pillai", "hotelling-lawley", "roy"),
                        help="MANOVA statistic (default: wilks)")
     study.add_argument("--cache", type=Path, default=None, metavar="DIR",
-                       help="joblib cache folder for the spectra (reused across runs)")
+                       help="joblib cache folder for the spectra, reused across runs (also "
+                            "those of an interrupted run); about 8 x vertices x (K + 1) bytes "
+                            "per mesh")
 
     describe = commands.add_parser(
         "describe", help="check one mesh file and print its spectrum and GSGW",
