@@ -284,7 +284,9 @@ def _load_study_table(args):
     wanted = [args.group_column, *(args.covariates or ())]
     missing = [c for c in wanted if c not in table.columns]
     if missing:
-        source = "the manifest or --metadata" if args.metadata is None else str(args.metadata)
+        source = (str(args.metadata) if args.metadata is not None
+                  else "the manifest" if args.data.suffix.lower() == ".csv"
+                  else f"{args.data} (no --metadata CSV was given)")
         raise ValueError(f"no column(s) {missing} in {source}; the columns present are "
                          f"{[c for c in table.columns if c not in ('mesh', 'path')]}")
     return table

@@ -196,6 +196,16 @@ def test_an_invalid_pattern_is_a_usage_error(tmp_path, capsys):
     assert "Traceback" not in err
 
 
+def test_a_database_without_metadata_says_that_metadata_is_missing(database, tmp_path,
+                                                                    capsys):
+    # before: "no column(s) ['sex'] in the manifest or --metadata" for a database folder,
+    # which has no manifest
+    root, _ = database
+    assert main(["study", str(root), "--out", str(tmp_path / "out"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert f"no column(s) ['sex'] in {root} (no --metadata CSV was given)" in err
+
+
 # --------------------------------------------------------------------------- signals
 
 
