@@ -63,7 +63,20 @@ def cached(memory, func, *, ignore=()):
     """
     if isinstance(memory, os.PathLike):
         memory = os.fspath(memory)
-    return check_memory(memory).cache(func, ignore=list(ignore))
+    try:
+        memory = check_memory(memory)  # a path: joblib creates <path>/joblib here
+    except OSError as exc:
+        raise _folder_error(exc, memory, what="the spectrum cache",
+                            hint="pass another memory= folder (gsgw --cache)") from exc
+    return memory.cache(func, ignore=list(ignore))
+
+
+def _folder_error(exc: OSError, folder, *, what: str, hint: str) -> OSError:
+    """``exc`` as an OSError with the same errno whose message names ``folder`` and what it
+    is for (a bare '[Errno 20] Not a directory: <cache>/joblib' named neither)."""
+    error = OSError(f"{folder}: cannot write {what} there ({exc.strerror or exc}); {hint}")
+    error.errno = exc.errno
+    return error
 
 
 def check_writable_folder(folder, *, what: str, hint: str) -> Path:
@@ -98,9 +111,7 @@ def check_writable_folder(folder, *, what: str, hint: str) -> Path:
         with tempfile.TemporaryFile(dir=folder, prefix=".gsgw-write-check-"):
             pass
     except OSError as exc:
-        error = OSError(f"{folder}: cannot write {what} there ({exc.strerror or exc}); {hint}")
-        error.errno = exc.errno
-        raise error from exc
+        raise _folder_error(exc, folder, what=what, hint=hint) from exc
     finally:
         for path in created:  # innermost first; rmdir removes only the empty ones made here
             try:

@@ -185,6 +185,20 @@ def test_an_unusable_cache_folder_is_refused_before_the_run(database, tmp_path, 
     assert "--cache" in err and ".iv" not in err
 
 
+def test_an_unusable_memory_folder_is_named_in_the_api_error(tmp_path):
+    # before: "[Errno 20] Not a directory: '<file>/joblib'", naming neither the option
+    # nor what the folder was for
+    from sklearn_gsgw import LBOSpectrum
+    from sklearn_gsgw.datasets import make_icosphere
+
+    a_file = tmp_path / "cache.txt"
+    a_file.write_text("not a folder")
+    with pytest.raises(OSError, match="cannot write the spectrum cache there") as info:
+        LBOSpectrum(n_eigs=4, memory=a_file, cache=False).fit_transform([make_icosphere(1)])
+    assert str(a_file) in str(info.value) and "memory=" in str(info.value)
+    assert info.value.errno == errno.ENOTDIR
+
+
 # --------------------------------------------------------------------------- usage errors
 
 
