@@ -147,7 +147,7 @@ def _crash_message(exc: BaseException, items: list, markers: str, received: int)
 
 
 @contextmanager
-def _progress(iterable, *, total: int, verbose: int, desc: str):
+def _progress(iterable, *, total: int, verbose: int, desc: str, unit: str):
     """``iterable``, wrapped in a tqdm bar when ``verbose > 0``; the bar is closed when the
     block exits, also by an exception (Ctrl-C, a mesh's error), so that what is printed
     next starts on a line of its own instead of after the bar's last state."""
@@ -156,7 +156,7 @@ def _progress(iterable, *, total: int, verbose: int, desc: str):
         return
     from tqdm.auto import tqdm
 
-    bar = tqdm(iterable, total=total, desc=desc or None, unit="mesh")
+    bar = tqdm(iterable, total=total, desc=desc or None, unit=unit)
     try:
         yield bar
     finally:
@@ -164,7 +164,8 @@ def _progress(iterable, *, total: int, verbose: int, desc: str):
 
 
 def parallel_map(
-    func: Callable, items: Iterable, *, n_jobs: int | None = None, verbose: int = 0, desc: str = ""
+    func: Callable, items: Iterable, *, n_jobs: int | None = None, verbose: int = 0, desc: str = "",
+    unit: str = "mesh",
 ) -> list:
     """Apply ``func`` to every item, in parallel with joblib, and return the results in order.
 
@@ -184,6 +185,8 @@ def parallel_map(
         arrive.
     desc : str, default=""
         Label of the progress bar.
+    unit : str, default="mesh"
+        What one item is, for the bar's rate (``mesh/s``, ``test/s``).
 
     Returns
     -------
@@ -216,25 +219,25 @@ def parallel_map(
         if effective_n_jobs(n_jobs) == 1:
             task = _Task(func, caller, None)
             with _progress(enumerate(items), total=len(items), verbose=verbose,
-                           desc=desc) as progress:
+                           desc=desc, unit=unit) as progress:
                 return [task(position, item) for position, item in progress]
         markers = tempfile.mkdtemp(prefix="sklearn-gsgw-tasks-")
         try:
-            return _parallel_run(_Task(func, caller, markers), items, n_jobs, verbose, desc,
-                                 markers)
+            return _parallel_run(_Task(func, caller, markers), items, n_jobs, markers,
+                                 progress=dict(verbose=verbose, desc=desc, unit=unit))
         finally:
             shutil.rmtree(markers, ignore_errors=True)
 
 
-def _parallel_run(task, items, n_jobs, verbose, desc, markers):
+def _parallel_run(task, items, n_jobs, markers, *, progress: dict):
     from joblib.externals.loky.process_executor import TerminatedWorkerError
 
     results = []
     generator = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(task)(position, item) for position, item in enumerate(items))
     try:
-        with _progress(generator, total=len(items), verbose=verbose, desc=desc) as progress:
-            for result in progress:
+        with _progress(generator, total=len(items), **progress) as bar:
+            for result in bar:
                 results.append(result)
     except TerminatedWorkerError as exc:
         raise TerminatedWorkerError(_crash_message(exc, items, markers, len(results))) from exc

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import select
 import shutil
 import signal
@@ -277,3 +278,22 @@ def test_a_signal_during_the_spectra_stops_the_run_and_its_workers(tmp_path, sig
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(process.pid, signal.SIGKILL)
             process.wait()
+
+
+def test_run_study_refuses_an_unusable_cache_before_any_mesh(tmp_path):
+    """run_study(cache=<a file>, on_error='skip') skipped every mesh, each with the cache's
+    error ('Not a directory: <cache>/joblib') as its reason."""
+    not_a_folder = tmp_path / "cache.txt"
+    not_a_folder.write_text("")
+    table = make_carpal_cohort(n_female=2, n_male=2, n_vertices=102, bones=["lun"])
+    with pytest.raises(OSError, match=re.escape(f"{not_a_folder}: cannot write the spectrum "
+                                                "cache there") + ".*pass another cache= folder"):
+        run_study(table, cache=not_a_folder, on_error="skip", sensitivity=None)
+
+
+def test_the_progress_bar_counts_what_the_items_are(capsys):
+    """The group tests' bar counted 'mesh/s'."""
+    assert parallel_map(abs, [-1, -2, -3], n_jobs=1, verbose=1, desc="group tests",
+                        unit="test") == [1, 2, 3]
+    bar = capsys.readouterr().err
+    assert "3/3" in bar and "test" in bar.split("3/3")[-1] and "mesh" not in bar

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from .._cache import check_writable_folder
 from .._parallel import parallel_map
 from .._version import __version__
 from ..datasets._files import listing
@@ -408,6 +409,8 @@ def run_study(
     timings: dict[str, float] = {}
     covariates = _check_covariates(covariates)
     _validate_table(table, group_column, covariates)
+    if isinstance(cache, (str, os.PathLike)):  # else every mesh fails (or is skipped) on it
+        check_writable_folder(cache, what="the spectrum cache", hint="pass another cache= folder")
     _check_mesh_files(table)
     notes.extend(_cohort_notes(table, group_column))
     on_error = _check_choice("on_error", on_error, ON_ERROR)
@@ -475,7 +478,8 @@ def run_study(
                    random_state=bone_side_seed(entropy, p["side"], p["bone"])))
              for p in runnable]
     # in-process: a test takes milliseconds, less than shipping it to a worker
-    done = iter(parallel_map(run_test, tasks, n_jobs=1, verbose=verbose, desc="group tests"))
+    done = iter(parallel_map(run_test, tasks, n_jobs=1, verbose=verbose, desc="group tests",
+                             unit="test"))
     outcomes = [next(done) if p["testable"] else None for p in plan]
     if not runnable:
         raise ValueError("no bone-side can be tested: "
