@@ -273,5 +273,5 @@ def test_subjects_without_metadata_are_an_error_listing_them(cohort, capsys):
 def test_a_folder_without_group_metadata_says_what_to_pass(cohort, capsys):
     code, _, err = run(["study", cohort["brown"], "--group-column", "group", "--out",
                         cohort["root"] / "o4", *FAST], capsys)
-    assert code == 1 and re.search(r"no column\(s\) \['group'\] in the manifest or "
-                                   r"--metadata", err)
+    assert code == 1 and re.search(r"no column\(s\) \['group'\] in \S*brown \(no --metadata "
+                                   r"CSV was given\)", err)
