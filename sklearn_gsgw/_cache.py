@@ -29,7 +29,7 @@ import numpy as np
 from sklearn.utils.validation import check_memory
 
 __all__ = ["SpectrumCache", "cached", "check_memory", "check_writable_folder", "file_digest",
-           "mesh_digest", "spectrum_cache"]
+           "mesh_digest", "os_error", "spectrum_cache"]
 
 #: Default bound of :data:`spectrum_cache`: 1 GiB of eigenvectors and vertex areas.
 DEFAULT_CACHE_BYTES = 2**30
@@ -71,12 +71,17 @@ def cached(memory, func, *, ignore=()):
     return memory.cache(func, ignore=list(ignore))
 
 
+def os_error(exc: OSError, message: str) -> OSError:
+    """``exc`` retold: the same OSError subclass (``NotADirectoryError``,
+    ``PermissionError``, ...) and errno, with ``message`` (which names the file or folder
+    and what to do) and the system's reason in parentheses."""
+    return type(exc)(exc.errno, f"{message} ({exc.strerror or exc})")
+
+
 def _folder_error(exc: OSError, folder, *, what: str, hint: str) -> OSError:
-    """``exc`` as an OSError with the same errno whose message names ``folder`` and what it
-    is for (a bare '[Errno 20] Not a directory: <cache>/joblib' named neither)."""
-    error = OSError(f"{folder}: cannot write {what} there ({exc.strerror or exc}); {hint}")
-    error.errno = exc.errno
-    return error
+    """An OSError naming ``folder`` and what it is for (a bare '[Errno 20] Not a
+    directory: <cache>/joblib' named neither)."""
+    return os_error(exc, f"{folder}: cannot write {what} there; {hint}")
 
 
 def check_writable_folder(folder, *, what: str, hint: str) -> Path:
@@ -105,8 +110,9 @@ def check_writable_folder(folder, *, what: str, hint: str) -> Path:
         With the errno of the failure and a message naming ``folder`` and ``what``.
     """
     folder = Path(folder)
-    created = [path for path in (folder, *folder.parents) if not path.exists()]
-    try:
+    created = []
+    try:  # Path.exists raises for a folder that cannot be entered (EACCES)
+        created = [path for path in (folder, *folder.parents) if not path.exists()]
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=folder, prefix=".gsgw-write-check-"):
             pass

@@ -198,6 +198,7 @@ def test_an_unusable_memory_folder_is_named_in_the_api_error(tmp_path):
         LBOSpectrum(n_eigs=4, memory=a_file, cache=False).fit_transform([make_icosphere(1)])
     assert str(a_file) in str(info.value) and "memory=" in str(info.value)
     assert info.value.errno == errno.ENOTDIR
+    assert isinstance(info.value, NotADirectoryError)  # the caller's except clauses still match
 
 
 # --------------------------------------------------------------------------- usage errors
@@ -297,3 +298,22 @@ def test_the_progress_bar_counts_what_the_items_are(capsys):
                         unit="test") == [1, 2, 3]
     bar = capsys.readouterr().err
     assert "3/3" in bar and "test" in bar.split("3/3")[-1] and "mesh" not in bar
+
+
+def test_a_folder_that_cannot_be_entered_is_named(tmp_path, monkeypatch):
+    """Path.exists raises EACCES under a folder the user cannot enter: that bare
+    PermissionError escaped the check, without the folder's purpose or a hint."""
+    from sklearn_gsgw._cache import check_writable_folder
+
+    locked = tmp_path / "locked"
+    exists = Path.exists
+
+    def refusing(self, *args, **kwargs):
+        if str(self).startswith(str(locked)):
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+        return exists(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "exists", refusing)
+    with pytest.raises(PermissionError, match=re.escape(f"{locked / 'out'}: cannot write the "
+                                                        "report there; choose another")):
+        check_writable_folder(locked / "out", what="the report", hint="choose another --out")

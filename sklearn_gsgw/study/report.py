@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .._cache import check_writable_folder
+from .._cache import check_writable_folder, os_error
 from .names import DESCRIPTORS, bone_label, ordered_bones, side_label
 from .result import StudyResult
 
@@ -526,13 +526,11 @@ def _atomic_write(path: Path, payload: bytes) -> None:
 
 
 def _write_error(exc: OSError, path: Path, out: Path) -> OSError:
-    """``exc`` as an OSError (same errno) that names the file and says the report is
+    """An OSError (same subclass and errno) that names the file and says the report is
     incomplete: without it a full disk read only '[Errno 28] No space left on device'."""
-    error = OSError(f"{path}: could not be written ({exc.strerror or exc}); the report in "
-                    f"{out} is incomplete (no report.html): free space or choose another "
-                    "folder, then write it again (overwrite=True, gsgw --overwrite)")
-    error.errno = exc.errno
-    return error
+    return os_error(exc, f"{path}: could not be written; the report in {out} is incomplete "
+                         "(no report.html): free space or choose another folder, then write "
+                         "it again (overwrite=True, gsgw --overwrite)")
 
 
 def _stale_files(out: Path, written: dict) -> list[Path]:
