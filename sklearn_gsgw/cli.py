@@ -271,6 +271,7 @@ def _demo(args) -> int:
 def _load_study_table(args):
     """The mesh table of DATA: a manifest .csv, a --pattern folder or a database folder."""
     from .datasets import load_manifest, load_mesh_folder, load_wrist_database, select_meshes
+    from .datasets._files import did_you_mean
 
     if args.data.suffix.lower() == ".csv":
         if args.pattern is not None:
@@ -287,7 +288,8 @@ def _load_study_table(args):
         source = (str(args.metadata) if args.metadata is not None
                   else "the manifest" if args.data.suffix.lower() == ".csv"
                   else f"{args.data} (no --metadata CSV was given)")
-        raise ValueError(f"no column(s) {missing} in {source}; the columns present are "
+        raise ValueError(f"no column(s) {missing} in {source}"
+                         f"{did_you_mean(missing, table.columns)}; the columns present are "
                          f"{[c for c in table.columns if c not in ('mesh', 'path')]}")
     return table
 

@@ -317,3 +317,14 @@ def test_a_folder_that_cannot_be_entered_is_named(tmp_path, monkeypatch):
     with pytest.raises(PermissionError, match=re.escape(f"{locked / 'out'}: cannot write the "
                                                         "report there; choose another")):
         check_writable_folder(locked / "out", what="the report", hint="choose another --out")
+
+
+def test_a_misspelt_group_column_gets_a_suggestion_from_the_command_line(database, tmp_path,
+                                                                         capsys):
+    """gsgw checked the columns itself, before run_study's suggestion could be made."""
+    root, metadata = database
+    assert main(["study", str(root), "--metadata", str(metadata), "--group-column", "Sex",
+                 "--covariates", "agee", "--out", str(tmp_path / "out"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "no column(s) ['Sex', 'agee']" in err
+    assert "(did you mean 'sex' for 'Sex', 'age' for 'agee'?)" in err

@@ -4,13 +4,14 @@ and symbolic links that must not lead out of the data root."""
 from __future__ import annotations
 
 import csv
+import difflib
 import errno
 import os
 from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["link_problem", "listing", "read_csv_file"]
+__all__ = ["did_you_mean", "link_problem", "listing", "read_csv_file"]
 
 #: Items named in one error message before the rest are only counted.
 MAX_LISTED = 20
@@ -23,6 +24,20 @@ def listing(items) -> str:
     if len(items) > MAX_LISTED:
         shown += f", ... ({len(items) - MAX_LISTED} more)"
     return shown
+
+
+def did_you_mean(missing, columns) -> str:
+    """`` (did you mean 'sex' for 'Sex'?)`` for the missing names that match a column up to
+    case and blanks, or that :func:`difflib.get_close_matches` finds; else ``""``."""
+    columns = [c for c in columns if isinstance(c, str)]
+    folded = {c.strip().casefold(): c for c in columns}
+    guesses = []
+    for name in missing:
+        match = folded.get(str(name).strip().casefold()) or next(
+            iter(difflib.get_close_matches(str(name), columns, n=1)), None)
+        if match is not None:
+            guesses.append(f"{match!r} for {name!r}")
+    return f" (did you mean {', '.join(guesses)}?)" if guesses else ""
 
 
 def read_csv_file(path, what: str, **options) -> pd.DataFrame:

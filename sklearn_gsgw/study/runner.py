@@ -11,7 +11,6 @@ is :mod:`~sklearn_gsgw.study.plotting`'s.
 
 from __future__ import annotations
 
-import difflib
 import os
 import time
 from collections.abc import Sequence
@@ -22,7 +21,7 @@ import pandas as pd
 from .._cache import check_writable_folder
 from .._parallel import parallel_map
 from .._version import __version__
-from ..datasets._files import listing
+from ..datasets._files import did_you_mean, listing
 from ..stats.design import covariate_encodings
 from .checks import resolution_notes, unit_notes
 from .features import check_descriptors, descriptor_estimator, descriptor_matrices
@@ -62,7 +61,7 @@ def _validate_table(table, group_column, covariates):
                if c not in table.columns]
     if missing:
         raise ValueError(f"table is missing the column(s) {missing}"
-                         f"{_did_you_mean(missing, table.columns)}; it has "
+                         f"{did_you_mean(missing, table.columns)}; it has "
                          f"{list(table.columns)}")
     if len(table) == 0:
         raise ValueError("table has no rows")
@@ -84,20 +83,6 @@ def _validate_table(table, group_column, covariates):
         _check_labels(table[column], f"{what} {column!r}")
     for column in covariates:
         _check_numeric_covariate(table, column)
-
-
-def _did_you_mean(missing, columns) -> str:
-    """`` (did you mean 'sex'?)`` for the missing names that match a column up to case and
-    blanks, or that :func:`difflib.get_close_matches` finds; else ``""``."""
-    columns = [c for c in columns if isinstance(c, str)]
-    folded = {c.strip().casefold(): c for c in columns}
-    guesses = []
-    for name in missing:
-        match = folded.get(str(name).strip().casefold()) or next(
-            iter(difflib.get_close_matches(str(name), columns, n=1)), None)
-        if match is not None:
-            guesses.append(f"{match!r} for {name!r}")
-    return f" (did you mean {', '.join(guesses)}?)" if guesses else ""
 
 
 def _check_mesh_files(table: pd.DataFrame) -> None:
