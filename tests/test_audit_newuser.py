@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import re
+import warnings
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -38,10 +42,18 @@ def test_meshes_in_metres_among_millimetres_get_a_units_note(right_hamates):
     units = [n for n in result.notes if "units?" in n]
     assert len(units) == 1
     assert units[0].startswith("Right wrist, Hamate: units?")
-    assert "subject(s) 90001, 90005" in units[0] and "2 of 6 meshes" in units[0]
+    assert re.search(r"2 of 6 meshes are about (9\d\d|1,\d\d\d)x smaller in length than the "
+                     r"others", units[0])
+    assert "(subject(s) 90001, 90005)" in units[0]
     assert "mesh.with_vertices(mesh.vertices * 1000)" in units[0]
-    assert result.results["note"].str.contains("units?", regex=False).all()
-    assert all(mixed["mesh"].iloc[i] is m for i, m in enumerate(mixed["mesh"]))  # no copy made
+    # the flag marks the scale-dependent columns only: GPS and the unit-area and normalized
+    # GSGW are scale invariant
+    flagged = result.results["note"].str.contains("units?", regex=False)
+    assert set(result.results.loc[flagged, "descriptor"]) == {"gsgw"}
+    assert flagged.any() and not flagged.all()
+    unscaled = ~mixed["subject"].isin(["90001", "90005"])
+    assert all(a is b for a, b in zip(mixed.loc[unscaled, "mesh"],
+                                      right_hamates.loc[unscaled, "mesh"], strict=True))
 
 
 def test_the_units_check_is_scale_invariant_and_ignores_real_size_differences(right_hamates):
@@ -51,9 +63,9 @@ def test_the_units_check_is_scale_invariant_and_ignores_real_size_differences(ri
     meta = right_hamates.drop(columns=["mesh"])
     assert unit_notes(meta, spectra, ("gsgw",)) == {}
     for factor in (1e-3, 1e3):
-        scaled = [s.with_vertices(s.vertices * factor) if hasattr(s, "with_vertices") else s
-                  for s in _scaled(right_hamates, list(right_hamates["subject"]), factor)["mesh"]]
-        assert unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(scaled), ("gsgw",)) == {}
+        scaled = _scaled(right_hamates, list(right_hamates["subject"]), factor)["mesh"]
+        assert unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(scaled.tolist()),
+                          ("gsgw",)) == {}
     bigger = _scaled(right_hamates, ["90004", "90005", "90006"], 1.4)
     assert unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(bigger["mesh"].tolist()),
                       ("gsgw",)) == {}
@@ -64,9 +76,31 @@ def test_the_units_check_is_scale_invariant_and_ignores_real_size_differences(ri
         notes = unit_notes(meta, LBOSpectrum(n_eigs=5).fit_transform(odd["mesh"].tolist()),
                            ("gsgw", "hks"))
         assert list(notes) == [("R", "ham")]
-        assert "1 of 6 meshes are about" in notes[("R", "ham")]
-        assert "subject(s) 90002" in notes[("R", "ham")]
-        assert "the GSGW, HKS column(s) mostly measure the unit" in notes[("R", "ham")]
+        text = notes[("R", "ham")].text
+        assert re.search(r"1 of 6 meshes are about (8\d\d|9\d\d|1,\d\d\d)x larger in length "
+                         r"than the others", text)
+        assert "(subject(s) 90002)" in text
+        assert "the GSGW, HKS column(s) mostly measure the unit" in text
+        assert notes[("R", "ham")].descriptors == ("gsgw", "hks")
+
+
+def test_the_units_note_names_every_odd_unit_and_no_side_of_a_pair(right_hamates):
+    """The note split the sizes at their largest gap only: of meshes in millimetres, one in
+    inches and one in metres it named the metres only; of two meshes it picked one."""
+    meta = right_hamates.drop(columns=["mesh"])
+    odd = _scaled(_scaled(right_hamates, ["90005"], 1 / 25.4), ["90006"], 1e-3)
+    spectra = LBOSpectrum(n_eigs=5).fit_transform(odd["mesh"].tolist())
+    text = unit_notes(meta, spectra, ("gps",))[("R", "ham")].text
+    assert "2 of 6 meshes are about" in text and "smaller" in text
+    assert "(subject(s) 90005, 90006)" in text
+    assert "mostly measure the unit" not in text  # GPS is scale invariant
+    pair = unit_notes(meta.iloc[[0, 5]], [spectra[0], spectra[5]], ("gsgw",))
+    assert "meshes are about" not in pair[("R", "ham")].text  # no majority: nobody named
+    # a mesh without a finite positive area is left out of the check, without warnings
+    sizes = [SimpleNamespace(total_area=a) for a in (1.0, 1.1, 0.9, 1.2, 0.0, np.nan)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert unit_notes(meta, sizes, ("gsgw",)) == {}
 
 
 def test_a_resolution_spread_note_names_the_bone_side_and_a_group_confound(right_hamates):
@@ -93,8 +127,12 @@ def test_a_resolution_spread_note_names_the_bone_side_and_a_group_confound(right
     spectra = LBOSpectrum(n_eigs=5).fit_transform(mixed["mesh"].tolist())
     only = resolution_notes(mixed.drop(columns=["mesh"]), spectra, "sex", ("gps",))
     assert list(only) == [("R", "ham")]
-    assert "between the groups" not in only[("R", "ham")]
-    assert "(area / vertex count)^2" not in only[("R", "ham")]  # no seed GSGW requested
+    assert "between the groups" not in only[("R", "ham")].text
+    assert "(area / vertex count)^2" not in only[("R", "ham")].text  # no seed GSGW asked
+    assert only[("R", "ham")].descriptors == ()  # so no row is flagged
+    seeded = resolution_notes(mixed.drop(columns=["mesh"]), spectra, "sex",
+                              ("gps", "gsgw", "gsgw_normalized"))
+    assert seeded[("R", "ham")].descriptors == ("gsgw",)
 
 
 def test_the_spectrum_and_descriptors_do_not_see_a_mirror_image(right_hamates):

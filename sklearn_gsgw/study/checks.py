@@ -14,13 +14,16 @@ depend on the unit of the meshes (a bone in metres and in micrometres is the sam
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pandas as pd
+from pandas.api.typing import SeriesGroupBy
 
 from ..datasets._files import listing
 from .names import DESCRIPTORS, bone_label, side_label
 
-__all__ = ["RESOLUTION_SPREAD", "UNIT_LENGTH_FACTOR", "resolution_notes", "unit_notes"]
+__all__ = ["RESOLUTION_SPREAD", "UNIT_LENGTH_FACTOR", "Note", "resolution_notes", "unit_notes"]
 
 #: Ratio of linear size (square root of the surface-area ratio) within one bone-side from
 #: which the study suspects mixed units. Adult bones of one kind differ by well under 2x
@@ -37,42 +40,58 @@ SCALE_DEPENDENT = ("gsgw", "hks", "wks")
 RESOLUTION_DEPENDENT = ("gsgw", "gsgw_unit_area")
 
 
+class Note(NamedTuple):
+    """A cohort note and the descriptor columns it concerns (their rows get a flag)."""
+
+    text: str
+    descriptors: tuple[str, ...]
+
+
 def _factor(x: float) -> str:
     """A ratio as people write it: ``1,000`` or ``25.4``."""
     return f"{x:,.0f}" if x >= 100 else f"{x:.3g}"
 
 
-def _labels(keys, descriptors) -> str:
-    return ", ".join(DESCRIPTORS[k] for k in keys if k in descriptors)
+def _labels(keys) -> str:
+    return ", ".join(DESCRIPTORS[k] for k in keys)
 
 
-def _by_bone_side(meta: pd.DataFrame, values) -> pd.core.groupby.SeriesGroupBy:
+def _by_bone_side(meta: pd.DataFrame, values) -> SeriesGroupBy:
     series = pd.Series(np.asarray(values, dtype=np.float64), index=meta.index)
     return series.groupby([meta["side"], meta["bone"]], sort=False)
 
 
-def _odd_cluster(log_sizes: pd.Series) -> tuple[pd.Index, float, str]:
-    """Split the sorted log sizes at their largest gap; return the minority side's meshes
-    (the smaller ones on a tie), the factor ``exp(|median above - median below|)`` between
-    the two sides, and whether the minority is ``"smaller"`` or ``"larger"``."""
-    ordered = log_sizes.sort_values()
-    cut = int(np.argmax(np.diff(ordered.to_numpy()))) + 1
-    below, above = ordered.iloc[:cut], ordered.iloc[cut:]
-    factor = float(np.exp(above.median() - below.median()))
-    if len(above) < len(below):
-        return above.index, factor, "larger"
-    return below.index, factor, "smaller"
+def _odd_sizes(meta: pd.DataFrame, log_sizes: pd.Series) -> list[str]:
+    """Phrases for the meshes whose linear size is more than ``sqrt(UNIT_LENGTH_FACTOR)``
+    from the bone-side's median, smaller ones and larger ones apart, with their subjects
+    and the factor between their median size and the others'; none for two meshes (no
+    majority to go by)."""
+    if len(log_sizes) < 3:
+        return []
+    offset = log_sizes - log_sizes.median()
+    limit = 0.5 * np.log(UNIT_LENGTH_FACTOR)
+    typical = log_sizes[offset.abs() <= limit].median()
+    phrases = []
+    for how, odd in (("smaller", offset < -limit), ("larger", offset > limit)):
+        if odd.any():
+            subjects = sorted(meta.loc[odd.index[odd.to_numpy()], "subject"].astype(str))
+            factor = float(np.exp(abs(log_sizes[odd].median() - typical)))
+            phrases.append(f"{int(odd.sum())} of {len(log_sizes)} meshes are about "
+                           f"{_factor(factor)}x {how} in length than the others (subject(s) "
+                           f"{listing(subjects)})")
+    return phrases
 
 
-def unit_notes(meta: pd.DataFrame, spectra, descriptors) -> dict[tuple, str]:
+def unit_notes(meta: pd.DataFrame, spectra, descriptors) -> dict[tuple, Note]:
     """A note per bone-side whose meshes differ implausibly in size: mixed units?
 
     With ``L_i = sqrt(A_i)`` the linear size of mesh i (``A_i`` its surface area), a
     bone-side is flagged when ``max L / min L >= UNIT_LENGTH_FACTOR`` (areas spanning
-    ``UNIT_LENGTH_FACTOR**2``). Split at the largest gap of the sorted ``log L``, the
-    note names the subjects of the part with fewer meshes (those in the odd unit) and
-    the factor between the two parts' median sizes. A size difference between groups
-    (men's bones are larger) stays far below the threshold and is not flagged.
+    ``UNIT_LENGTH_FACTOR**2``). The note names the meshes more than
+    ``sqrt(UNIT_LENGTH_FACTOR)`` from the median size, smaller and larger apart (those in
+    an odd unit, two odd units included), with their factor to the others' median. A size
+    difference between groups (men's bones are larger) stays far below the threshold
+    and is not flagged. Meshes without a finite positive area are left out of the check.
 
     Parameters
     ----------
@@ -86,31 +105,34 @@ def unit_notes(meta: pd.DataFrame, spectra, descriptors) -> dict[tuple, str]:
     Returns
     -------
     dict
-        ``(side, bone) -> note``, only for the flagged bone-sides.
+        ``(side, bone) -> Note``, only for the flagged bone-sides; the note's
+        descriptors are the study's scale-dependent ones.
     """
-    log_size = 0.5 * np.log([s.total_area for s in spectra])
+    areas = np.array([s.total_area for s in spectra], dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_size = np.where(np.isfinite(areas) & (areas > 0), 0.5 * np.log(areas), np.nan)
+    affected = tuple(k for k in SCALE_DEPENDENT if k in descriptors)
     notes = {}
     for (side, bone), sizes in _by_bone_side(meta, log_size):
-        spread = float(np.exp(sizes.max() - sizes.min()))
-        if spread < UNIT_LENGTH_FACTOR:
+        sizes = sizes.dropna()
+        if len(sizes) < 2 or np.exp(sizes.max() - sizes.min()) < UNIT_LENGTH_FACTOR:
             continue
-        odd, factor, how = _odd_cluster(sizes)
-        subjects = sorted(meta.loc[odd, "subject"].astype(str))
-        affected = _labels(SCALE_DEPENDENT, descriptors)
-        notes[(side, bone)] = (
+        spread = float(np.exp(sizes.max() - sizes.min()))
+        odd = "; ".join(_odd_sizes(meta, sizes))
+        notes[(side, bone)] = Note(
             f"{side_label(side)}, {bone_label(bone)}: units? surface areas span a factor of "
-            f"{_factor(spread ** 2)} ({_factor(spread)}x in length), far more than one bone varies "
-            f"between people; {len(odd)} of {len(sizes)} meshes are about {_factor(factor)}x "
-            f"{how} than the others (subject(s) {listing(subjects)}). Check that every "
-            "mesh is in the same unit (metres next to millimetres is 1000x, inches 25.4x) "
-            "and rescale, e.g. mesh.with_vertices(mesh.vertices * 1000)"
-            + (f"; until then the {affected} column(s) mostly measure the unit" if affected
-               else ""))
+            f"{_factor(spread ** 2)} ({_factor(spread)}x in length), far more than one bone "
+            f"varies between people{'; ' + odd if odd else ''}. Check that every mesh is in "
+            "the same unit (metres next to millimetres is 1000x, inches 25.4x) and rescale "
+            "the odd ones, e.g. mesh.with_vertices(mesh.vertices * 1000) for a mesh in "
+            "metres among millimetres"
+            + (f"; until then the {_labels(affected)} column(s) mostly measure the unit"
+               if affected else ""), affected)
     return notes
 
 
 def resolution_notes(meta: pd.DataFrame, spectra, group_column: str,
-                     descriptors) -> dict[tuple, str]:
+                     descriptors) -> dict[tuple, Note]:
     """A note per bone-side whose vertex counts differ by more than :data:`RESOLUTION_SPREAD`.
 
     The seed-weighted GSGW (and its unit-area column) scales as ``(A / m)^2`` (area A,
@@ -122,9 +144,11 @@ def resolution_notes(meta: pd.DataFrame, spectra, group_column: str,
     Returns
     -------
     dict
-        ``(side, bone) -> note``, only for the bone-sides with a spread.
+        ``(side, bone) -> Note``, only for the bone-sides with a spread; the note's
+        descriptors are the seed-weighted ones, or all of them when the groups differ.
     """
     counts = [s.n_vertices for s in spectra]
+    seeded = tuple(k for k in RESOLUTION_DEPENDENT if k in descriptors)
     notes = {}
     for (side, bone), of_side in _by_bone_side(meta, counts):
         spread = of_side.max() / of_side.min()
@@ -132,11 +156,11 @@ def resolution_notes(meta: pd.DataFrame, spectra, group_column: str,
             continue
         note = (f"{side_label(side)}, {bone_label(bone)}: vertex counts range from "
                 f"{of_side.min():,.0f} to {of_side.max():,.0f} ({_factor(spread)}x)")
-        seeded = _labels(RESOLUTION_DEPENDENT, descriptors)
         if seeded:
-            note += (f"; the {seeded} column(s) scale as (area / vertex count)^2 and mix "
-                     "resolution into shape (the normalized-weighting GSGW removes that "
+            note += (f"; the {_labels(seeded)} column(s) scale as (area / vertex count)^2 and "
+                     "mix resolution into shape (the normalized-weighting GSGW removes that "
                      "factor)")
+        affected = seeded
         medians = of_side.groupby(meta.loc[of_side.index, group_column]).median()
         if medians.max() / medians.min() > RESOLUTION_SPREAD:
             shown = ", ".join(f"{g}: {m:,.0f}" for g, m in medians.items())
@@ -144,5 +168,6 @@ def resolution_notes(meta: pd.DataFrame, spectra, group_column: str,
                      "every descriptor can differ by resolution alone (a coarse mesh biases "
                      "its eigenvalues): remesh this bone's meshes to similar vertex counts "
                      "before the study")
-        notes[(side, bone)] = note
+            affected = tuple(descriptors)
+        notes[(side, bone)] = Note(note, affected)
     return notes

@@ -470,7 +470,8 @@ def run_study(
         raise ValueError("no bone-side can be tested: "
                          + "; ".join(dict.fromkeys(f"{p['where']}: {p['note']}" for p in plan)))
     formula = model_formula(group_column, covariates)
-    records = [_record(p, o, formula, n_skipped, flags.get((p["side"], p["bone"]), ""))
+    records = [_record(p, o, formula, n_skipped,
+                       flags.get((p["side"], p["bone"], p["descriptor"]), ""))
                for p, o in zip(plan, outcomes, strict=True)]
     results = add_corrections(pd.DataFrame.from_records(records))
     notes.extend(dict.fromkeys(f"{p['where']}: {p['note']}" for p in plan
@@ -518,15 +519,18 @@ def run_study(
 
 def _mesh_set_flags(meta, spectra, group_column, descriptors, notes) -> dict[tuple, str]:
     """Add the notes of :func:`unit_notes` and :func:`resolution_notes` to ``notes``, and
-    return the short flag each flagged bone-side gets in the ``note`` column of results."""
-    units = unit_notes(meta, spectra, descriptors)
-    resolutions = resolution_notes(meta, spectra, group_column, descriptors)
-    notes.extend([*units.values(), *resolutions.values()])
-    return {key: join_notes("units? surface areas span an implausible range (see the notes)"
-                            if key in units else "",
-                            "vertex counts differ (see the notes)" if key in resolutions
-                            else "")
-            for key in {**units, **resolutions}}
+    return the short flag of each (side, bone, descriptor) row they concern, for the
+    ``note`` column of results."""
+    flags: dict[tuple, list] = {}
+    for found, flag in ((unit_notes(meta, spectra, descriptors),
+                         "units? surface areas span an implausible range (see the notes)"),
+                        (resolution_notes(meta, spectra, group_column, descriptors),
+                         "vertex counts differ (see the notes)")):
+        for (side, bone), note in found.items():
+            notes.append(note.text)
+            for descriptor in note.descriptors:
+                flags.setdefault((side, bone, descriptor), []).append(flag)
+    return {key: join_notes(*parts) for key, parts in flags.items()}
 
 
 def _record(plan_item, outcome, formula, n_skipped, flag="") -> dict:
