@@ -237,7 +237,8 @@ def _cohort_line(table) -> str:
     counts = {column: table[column].nunique() for column in ("subject", "bone", "side")
               if column in table.columns}
     what = ", ".join(f"{n} {column}{'s' if n != 1 else ''}" for column, n in counts.items())
-    return f"{len(table)} meshes ({what}); computing the spectra, then the tests"
+    meshes = f"{len(table)} mesh{'es' if len(table) != 1 else ''}"
+    return f"{meshes} ({what}); computing the spectra, then the tests"
 
 
 def _print_summary(result, files) -> None:
@@ -363,11 +364,13 @@ def _sigterm_raises():
     previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    finally:  # None: a handler not set from Python (an embedding program's); keep ours off
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def _interrupted(args, what: str) -> str:
+    if args.command == "describe":
+        return f"{PROG}: {what}"
     message = f"{PROG}: {what}; no report was completed"
     if getattr(args, "cache", None) is not None:
         message += f" (the spectra solved so far are kept in {args.cache} for a rerun)"

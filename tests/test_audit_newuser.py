@@ -201,3 +201,11 @@ def test_long_bone_names_stay_inside_their_panels():
     width = codes.bbox.width
     legend = codes.axes[0].get_legend()
     assert all(0 <= box.x0 and box.x1 <= width for box in _extents(codes, legend.get_texts()))
+
+
+def test_a_path_with_a_tilde_gets_the_expanduser_hint(right_hamates):
+    """'~/data/m0.off' was told to be a relative path read from the current folder."""
+    table = right_hamates.assign(mesh=[f"~/no-such-gsgw-folder/m{i}.off"
+                                       for i in range(len(right_hamates))])
+    with pytest.raises(ValueError, match=r"'~' is not expanded: pass os.path.expanduser"):
+        run_study(table, "sex", **FAST)

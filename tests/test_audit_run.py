@@ -328,3 +328,14 @@ def test_a_misspelt_group_column_gets_a_suggestion_from_the_command_line(databas
     err = capsys.readouterr().err
     assert "no column(s) ['Sex', 'agee']" in err
     assert "(did you mean 'sex' for 'Sex', 'age' for 'agee'?)" in err
+
+
+def test_interrupting_describe_does_not_mention_a_report(monkeypatch, capsys):
+    import sklearn_gsgw.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(cli.COMMANDS, "describe", interrupted)
+    assert main(["describe", "any.vtk"]) == 130
+    assert capsys.readouterr().err.strip() == "gsgw: interrupted"

@@ -94,7 +94,9 @@ def _check_mesh_files(table: pd.DataFrame) -> None:
     if not missing:
         return
     hint = ""
-    if any(not os.path.isabs(p) for p in missing):
+    if any(p.startswith("~") for p in missing):
+        hint = "; '~' is not expanded: pass os.path.expanduser(path)"
+    elif any(not os.path.isabs(p) for p in missing):
         hint = (f"; relative paths are read from the current folder ({os.getcwd()}): make them "
                 "absolute, e.g. table['mesh'] = [str(folder / p) for p in table['mesh']] with "
                 "folder a pathlib.Path, or list the files in a manifest CSV and read it with "
@@ -394,9 +396,6 @@ def run_study(
     timings: dict[str, float] = {}
     covariates = _check_covariates(covariates)
     _validate_table(table, group_column, covariates)
-    if isinstance(cache, (str, os.PathLike)):  # else every mesh fails (or is skipped) on it
-        check_writable_folder(cache, what="the spectrum cache", hint="pass another cache= folder")
-    _check_mesh_files(table)
     notes.extend(_cohort_notes(table, group_column))
     on_error = _check_choice("on_error", on_error, ON_ERROR)
     test = _check_choice("test", test, TESTS)
@@ -411,6 +410,9 @@ def run_study(
     sensitivity, sensitivity_resolutions, sensitivity_n_eigs = _check_sensitivity(
         sensitivity, table, group_column, n_eigs, sensitivity_resolutions, sensitivity_n_eigs,
         covariates, test, notes)
+    _check_mesh_files(table)  # after the parameters: these touch the file system
+    if isinstance(cache, (str, os.PathLike)):  # else every mesh fails (or is skipped) on it
+        check_writable_folder(cache, what="the spectrum cache", hint="pass another cache= folder")
 
     def lap(stage, t0):
         timings[stage] = time.perf_counter() - t0
