@@ -87,10 +87,11 @@ def _folder_error(exc: OSError, folder, *, what: str, hint: str) -> OSError:
 def check_writable_folder(folder, *, what: str, hint: str) -> Path:
     """``folder`` as a Path if it can be created and a file written in it, else an OSError.
 
-    The check creates the missing folders, writes and removes a probe file, and removes
-    the folders it created, so it leaves no trace. It is meant to run before a long
-    computation whose results go to ``folder`` (a report, a disk cache): a read-only
-    file system or a file in the path is then refused at once, not after the run.
+    The check creates the missing folders, writes a byte to a probe file that is removed
+    at once, and removes the folders it created, so it leaves no trace. It is meant to
+    run before a long computation whose results go to ``folder`` (a report, a disk
+    cache): a read-only file system or a file in the path is then refused at once, not
+    after the run.
 
     Parameters
     ----------
@@ -114,8 +115,9 @@ def check_writable_folder(folder, *, what: str, hint: str) -> Path:
     try:  # Path.exists raises for a folder that cannot be entered (EACCES)
         created = [path for path in (folder, *folder.parents) if not path.exists()]
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=folder, prefix=".gsgw-write-check-"):
-            pass
+        with tempfile.TemporaryFile(dir=folder, prefix=".gsgw-write-check-") as probe:
+            probe.write(b"\0")  # a byte written through, not just a name created
+            probe.flush()
     except OSError as exc:
         raise _folder_error(exc, folder, what=what, hint=hint) from exc
     finally:
