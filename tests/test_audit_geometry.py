@@ -185,6 +185,8 @@ def test_sphere_eigenvalues_converge_at_second_order():
     for subdivisions in (3, 4):
         values = compute_spectrum(make_icosphere(subdivisions), 31).eigenvalues[1:]
         errors.append(np.max(np.abs(values - truth) / truth))
+    # measured 4.44 % (642 vertices) and 1.13 % (2,562): the spectrum is the sphere's
+    assert errors[0] < 0.05 and errors[1] < 0.0125
     assert 1.9 < np.log2(errors[0] / errors[1]) < 2.1
 
 
