@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 from test_cli import write_database
-from threadpoolctl import threadpool_limits
+from test_study_outputs import FAST, _one_blas_thread  # noqa: F401 (an autouse fixture)
 
 import sklearn_gsgw.study.report as report_module
 from sklearn_gsgw._parallel import parallel_map
@@ -26,20 +26,10 @@ from sklearn_gsgw.datasets import make_carpal_cohort
 from sklearn_gsgw.study import run_study, write_report
 from sklearn_gsgw.study.report import check_report_folder
 
-FAST = dict(descriptors=("gps",), n_eigs=8, resolution=3, n_permutations=9,
-            sensitivity=None)
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_blas_thread():
-    with threadpool_limits(limits=1):
-        yield
-
 
 @pytest.fixture(scope="module")
 def table():
     return make_carpal_cohort(n_female=3, n_male=3, n_vertices=102, bones=["lun", "ham"])
-
 
 @pytest.fixture(scope="module")
 def database(table, tmp_path_factory):
