@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from functools import partial
 from numbers import Integral, Real
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -123,18 +124,19 @@ def _load(item, label: str) -> TriMesh:
 
 
 def _map_one(task, *, template: pairwise.Surface, template_mesh: TriMesh, params: dict,
-             checked: bool, with_qc: bool, polished: bool):
+             with_qc: bool, polished: bool):
     """(PairFit, QC record or None) of one input item (runs in a worker).
 
-    ``task`` is ``(index, item, earlier)``: ``item`` a checked TriMesh when ``checked``,
-    ``earlier`` None or ``(fit, onto)``: the subject's fit onto a template in the same
-    pose and the similarity of this template onto that one (then only the polish and the
-    projection run, :func:`~.pairwise.refit`); ``polished`` False leaves out the polish of
-    a first pass (:func:`~.pairwise.register`).
+    ``task`` is ``(index, item, earlier)``: ``item`` an input item, or a
+    :class:`_Subject` already loaded and prepared; ``earlier`` None or ``(fit, onto)``:
+    the subject's fit onto a template in the same pose and the similarity of this
+    template onto that one (then only the polish and the projection run,
+    :func:`~.pairwise.refit`); ``polished`` False leaves out the polish of a first pass
+    (:func:`~.pairwise.register`).
     """
     index, item, earlier = task
-    mesh = item if checked else _load(item, f"X[{index}]")
-    subject = pairwise.Surface.of(mesh.vertices, mesh.faces)
+    mesh, subject = (item if isinstance(item, _Subject)
+                     else _Subject.of(_load(item, f"X[{index}]")))
     deformation = (SmoothDeformation(template_mesh) if params["refine"] == "nonrigid"
                    else None)
     if earlier is None:
@@ -147,6 +149,18 @@ def _map_one(task, *, template: pairwise.Surface, template_mesh: TriMesh, params
                              earlier[0].transform.compose(earlier[1]),
                              deformation=deformation)
     return fit, (qc.qc_row(mesh.name, fit, template, subject) if with_qc else None)
+
+
+class _Subject(NamedTuple):
+    """A loaded input mesh and its :class:`~.pairwise.Surface`, prepared once for the
+    medoid and both passes of a mean template."""
+
+    mesh: TriMesh
+    surface: pairwise.Surface
+
+    @classmethod
+    def of(cls, mesh: TriMesh) -> _Subject:
+        return cls(mesh, pairwise.Surface.of(mesh.vertices, mesh.faces))
 
 
 class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
@@ -287,13 +301,13 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         return {"init": self.init, "start_angle": float(self.start_angle),
                 "refine": self.refine, "check_orientation": bool(self.check_orientation)}
 
-    def _map(self, items, template_mesh: TriMesh, desc: str, *, checked: bool = False,
-             earlier=None, first_pass: bool = False):
+    def _map(self, items, template_mesh: TriMesh, desc: str, *, earlier=None,
+             first_pass: bool = False):
         """The PairFit of every item and their QC table; a ``first_pass`` (the poses and
         points a second template starts from) is not polished and has no QC table."""
         surface = pairwise.Surface.of(template_mesh.vertices, template_mesh.faces)
         task = partial(_map_one, template=surface, template_mesh=template_mesh,
-                       params=self._params(), checked=checked, with_qc=not first_pass,
+                       params=self._params(), with_qc=not first_pass,
                        polished=not first_pass)
         earlier = [None] * len(items) if earlier is None else earlier
         results = parallel_map(task, list(zip(range(len(items)), items, earlier,
@@ -309,12 +323,13 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         return np.stack([fit.points for fit in fits]) if fits else np.empty((0, 0, 3))
 
     def _choose_template(self, items) -> tuple[TriMesh, int | None, list]:
+        """The template, the medoid's position (or None) and the items to map: the
+        prepared subjects when the medoid was chosen from them, else the items."""
         if not (isinstance(self.template, str) and self.template in ("mean", "medoid")):
-            return _load(self.template, "template"), None, []
-        meshes = [_load(item, f"X[{i}]") for i, item in enumerate(items)]
-        surfaces = [pairwise.Surface.of(m.vertices, m.faces) for m in meshes]
-        index = medoid_index(surfaces)
-        return remeshed(meshes[index], int(self.n_vertices)), index, meshes
+            return _load(self.template, "template"), None, items
+        subjects = [_Subject.of(_load(item, f"X[{i}]")) for i, item in enumerate(items)]
+        index = medoid_index([subject.surface for subject in subjects])
+        return remeshed(subjects[index].mesh, int(self.n_vertices)), index, subjects
 
     def fit(self, X, y=None):
         """Choose the template and map the meshes (their QC goes to ``qc_``).
@@ -337,18 +352,17 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
     def _fit_points(self, X) -> np.ndarray:
         check_params(self)
         items = _as_items(X, "BoneCorrespondence")
-        template, index, loaded = self._choose_template(items)
+        template, index, items = self._choose_template(items)
         earlier = None
         if self.template == "mean":
             # the mean shape lies on the medoid: its maps start from the medoid's poses
-            first, _ = self._map(loaded, template, "correspondence (medoid)",
-                                 checked=True, first_pass=True)
+            first, _ = self._map(items, template, "correspondence (medoid)",
+                                 first_pass=True)
             medoid, template = template, mean_shape(template, self._points(first))
             onto = similarity_procrustes(np.asarray(template.vertices),
                                          np.asarray(medoid.vertices))
             earlier = [(fit, onto) for fit in first]
-        fits, table = self._map(loaded or items, template, "correspondence",
-                                checked=bool(loaded), earlier=earlier)
+        fits, table = self._map(items, template, "correspondence", earlier=earlier)
         self.template_, self.template_index_ = template, index
         self.n_vertices_ = template.n_vertices
         self.qc_ = table
