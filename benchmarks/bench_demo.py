@@ -22,10 +22,16 @@ The study issue's target is <= 120 s on 2 cores (goal <= 60 s); a full run exits
 status 1 when the median of ``--n-jobs 2`` or ``-1`` (all cores, the default of
 ``gsgw demo``) exceeds ``--limit``.
 
+With ``--maps`` each run is ``gsgw demo --maps all`` (the correspondence, shape model and
+vertex-wise test of all 18 bone-sides, their files and figures), and the table adds the
+ratio of the maps stage to the spectra stage of the same run (the maps issue asks for at
+most 1).
+
 Usage::
 
     python benchmarks/bench_demo.py           # --n-jobs 1 and -1, 3 rounds each
     python benchmarks/bench_demo.py --quick   # `gsgw demo --quick`, one round each
+    python benchmarks/bench_demo.py --maps    # `gsgw demo --maps all`
 
 Results: ``benchmarks/results/bench_demo.{json,md}``.
 """
@@ -88,9 +94,12 @@ def summarize(runs: list[dict]) -> list[dict]:
         stages = {s: median([r["stages_s"][s] for r in case]) for s in case[0]["stages_s"]}
         stages["startup + cohort + report"] = median([r["startup_cohort_report_s"]
                                                        for r in case])
+        maps = (median([r["stages_s"]["maps"] / r["stages_s"]["spectra"] for r in case])
+                if "maps" in stages else None)
         rows.append({"n_jobs": n_jobs, "rounds": len(case), "wall_s": wall,
                      "raw_wall_s": [r["wall_s"] for r in case], "stages_s": stages,
-                     "stage_share": {s: t / wall for s, t in stages.items()}})
+                     "stage_share": {s: t / wall for s, t in stages.items()},
+                     "maps_over_spectra": maps})
     serial = next((r for r in rows if r["n_jobs"] == 1), None)
     for row in rows:
         row["speedup_vs_serial"] = ratio(serial["wall_s"], row["wall_s"]) if serial else None
@@ -99,11 +108,14 @@ def summarize(runs: list[dict]) -> list[dict]:
 
 def markdown(rows: list[dict], runs: list[dict], info: dict, limit: float) -> str:
     stages = list(rows[0]["stages_s"])
+    maps = rows[0]["maps_over_spectra"] is not None
     header = ["n_jobs", "rounds", "wall s", "vs n_jobs=1",
+              *(["maps / spectra"] if maps else []),
               *[f"{s} s (share)" for s in stages]]
     table = markdown_table(header, [
         [r["n_jobs"], r["rounds"], f"{r['wall_s']:.1f}",
          f"{r['speedup_vs_serial']:.2f}x" if r["speedup_vs_serial"] else "--",
+         *([f"{r['maps_over_spectra']:.2f}"] if maps else []),
          *[f"{r['stages_s'][s]:.1f} ({100 * r['stage_share'][s]:.0f}%)" for s in stages]]
         for r in rows])
     return (f"## (d) the demo study end to end, by stage\n\n{machine_markdown(info)}\n"
@@ -121,9 +133,10 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--limit", type=float, default=120.0, help="seconds allowed on 2 cores")
     parser.add_argument("--quick", action="store_true", help="time `gsgw demo --quick`, once")
+    parser.add_argument("--maps", action="store_true", help="time `gsgw demo --maps all`")
     args = parser.parse_args(argv)
     info = machine_info()
-    extra = ["--quick"] if args.quick else []
+    extra = (["--quick"] if args.quick else []) + (["--maps", "all"] if args.maps else [])
     repeat = args.repeat or (1 if args.quick else 3)
     runs = []
     for _ in range(repeat):
@@ -133,8 +146,9 @@ def main(argv=None) -> int:
     rows = summarize(runs)
     text = markdown(rows, runs, info, args.limit)
     print("\n" + text)
-    write_results(args.out, "bench_demo", {"machine": info, "quick": args.quick,
-                                           "rows": rows, "runs": runs}, text)
+    write_results(args.out, "bench_demo_maps" if args.maps else "bench_demo",
+                  {"machine": info, "quick": args.quick, "maps": args.maps, "rows": rows,
+                   "runs": runs}, text)
     slow = [r for r in rows if r["n_jobs"] in (-1, 2) and r["wall_s"] > args.limit]
     return 1 if slow and not args.quick else 0
 
