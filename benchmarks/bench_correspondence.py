@@ -97,6 +97,11 @@ def error(points, truth, mesh):
     return float(np.linalg.norm(points - truth, axis=1).mean() / np.sqrt(area))
 
 
+def error_without_pose(points, truth, mesh):
+    """:func:`error` after the best similarity of ``points`` onto ``truth``."""
+    return error(similarity_procrustes(points, truth).apply(points), truth, mesh)
+
+
 def zoomout(template_spectrum, subject_spectrum, t2s, k0=6, k=30, step=2):
     """ZoomOut: the point-to-point map refined by spectral upsampling (vertex indices)."""
     PhiT, area = template_spectrum.eigenvectors[:, 1:], template_spectrum.vertex_areas
@@ -108,7 +113,7 @@ def zoomout(template_spectrum, subject_spectrum, t2s, k0=6, k=30, step=2):
 
 
 def run_methods(template, subjects, methods):
-    rows = {name: {"errors": [], "times": []} for name in methods}
+    rows = {name: {"errors": [], "errors_without_pose": [], "times": []} for name in methods}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         models = {"icp": BoneCorrespondence(template=template).fit([template]),
@@ -134,6 +139,7 @@ def run_methods(template, subjects, methods):
                 points = closest_points(similarity_procrustes(V, truth).apply(V), W, G)[2]
             rows[name]["times"].append(time.perf_counter() - start)
             rows[name]["errors"].append(error(points, truth, mesh))
+            rows[name]["errors_without_pose"].append(error_without_pose(points, truth, mesh))
     return rows
 
 
@@ -201,14 +207,17 @@ def markdown(payload) -> str:
     lines = [machine_markdown(payload["machine"]), "",
              "## Correspondence error (mean / max over subjects, units of sqrt(area)) and "
              "time per pair", ""]
-    header = ["bone", "method", "mean error", "max error", "time/pair", "time vs icp"]
+    header = ["bone", "method", "mean error", "max error",
+              "mean / max, similarity removed", "time/pair", "time vs icp"]
     rows = []
     for bone, case in payload["bones"].items():
         base_time = np.median(case["methods"]["icp"]["times"])
         for name, result in case["methods"].items():
             t = np.median(result["times"])
+            unposed = result["errors_without_pose"]
             rows.append([bone, name, f"{np.mean(result['errors']):.4f}",
-                         f"{np.max(result['errors']):.4f}", f"{t:.3f} s",
+                         f"{np.max(result['errors']):.4f}",
+                         f"{np.mean(unposed):.4f} / {np.max(unposed):.4f}", f"{t:.3f} s",
                          f"{t / base_time:.2f}"])
     lines += [markdown_table(header, rows), "",
               "## Vertex-wise test: true effect region found / near-zero flagged / rank "

@@ -34,7 +34,8 @@ def describe_correspondence(mesh, template, **options) -> str:
         return "FAILED" if failed[check] else "ok"
 
     mirrored = ("the mirror image fits clearly better: a left bone given as a right one "
-                "(or the reverse)? mirror it first (mirror_mesh)" if failed["orientation"]
+                "(or the reverse)? mirror it first (mirror_mesh); or a bone other than the "
+                "template's?" if failed["orientation"]
                 else "the mirror image does not fit better")
     return "\n".join([
         f"correspondence QC of {row['mesh']} against {model.template_.name} "

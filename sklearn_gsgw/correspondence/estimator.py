@@ -222,16 +222,24 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         One row per fitted mesh: ``mesh`` (name), ``residual``, ``ambiguity``,
         ``orientation_ok``, ``coverage`` (see :mod:`~sklearn_gsgw.correspondence.qc`),
         ``frame`` ("common" or "principal-axes"), ``scale`` and ``rotation_degrees`` of the
-        similarity template -> subject.
+        similarity template -> subject, ``pose_deviation`` (degrees from the cohort's
+        pose) and ``relative_scale`` (the scale over the cohort's median).
     template_index_ : int or None
         Position of the medoid among the fitted meshes (None for a given template).
+    pose_reference_ : ndarray of shape (3, 3) or None
+        The cohort's pose (:func:`~sklearn_gsgw.correspondence.qc.cohort_pose`): the
+        rotation template -> subject that the most fitted meshes share; None when they
+        share none. ``transform`` measures ``pose_deviation`` from it.
+    median_scale_ : float
+        The median scale of the fitted meshes' similarities (``relative_scale``).
 
     Warns
     -----
     CorrespondenceWarning
         From ``fit`` (with ``qc_warning``), naming the meshes with ``residual > 0.05``,
-        ``ambiguity > 0.97``, ``coverage < 0.9`` or ``orientation_ok`` False, worst
-        first (:func:`~sklearn_gsgw.correspondence.qc.qc_failures`).
+        ``ambiguity > 0.97``, ``coverage < 0.9``, ``orientation_ok`` False,
+        ``pose_deviation > 90`` or ``relative_scale`` outside 0.5-2, worst first
+        (:func:`~sklearn_gsgw.correspondence.qc.qc_failures`).
 
     See Also
     --------
@@ -255,7 +263,7 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
     ((4, 200, 3), 'mean shape', 200)
     >>> list(model.qc_.columns)  # doctest: +NORMALIZE_WHITESPACE
     ['mesh', 'residual', 'ambiguity', 'orientation_ok', 'coverage', 'frame', 'scale',
-     'rotation_degrees']
+     'rotation_degrees', 'pose_deviation', 'relative_scale']
     >>> model.qc_.mesh.tolist()
     ['90001_tpm_R', '90002_tpm_R', '90003_tpm_R', '90004_tpm_R']
     >>> bool((model.qc_.residual < 0.05).all()), bool((model.qc_.coverage > 0.9).all())
@@ -303,8 +311,8 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
 
     def _map(self, items, template_mesh: TriMesh, desc: str, *, earlier=None,
              first_pass: bool = False):
-        """The PairFit of every item and their QC table; a ``first_pass`` (the poses and
-        points a second template starts from) is not polished and has no QC table."""
+        """The PairFit of every item and their QC records (None for a ``first_pass``: the
+        poses and points a second template starts from, not polished)."""
         surface = pairwise.Surface.of(template_mesh.vertices, template_mesh.faces)
         task = partial(_map_one, template=surface, template_mesh=template_mesh,
                        params=self._params(), with_qc=not first_pass,
@@ -313,10 +321,12 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         results = parallel_map(task, list(zip(range(len(items)), items, earlier,
                                               strict=True)),
                                n_jobs=self.n_jobs, verbose=self.verbose, desc=desc)
-        fits = [fit for fit, _ in results]
-        table = (None if first_pass else
-                 pd.DataFrame([row for _, row in results], columns=qc.QC_COLUMNS))
-        return fits, table
+        return [fit for fit, _ in results], [row for _, row in results]
+
+    def _qc_table(self, fits, rows) -> pd.DataFrame:
+        table = pd.DataFrame(rows, columns=qc.QC_COLUMNS)
+        return qc.cohort_columns(table, _rotations(fits), self.pose_reference_,
+                                 self.median_scale_)
 
     @staticmethod
     def _points(fits) -> np.ndarray:
@@ -355,19 +365,23 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         template, index, items = self._choose_template(items)
         earlier = None
         if self.template == "mean":
-            # the mean shape lies on the medoid: its maps start from the medoid's poses
+            # the mean shape lies on the medoid: its maps start from the medoid's poses;
+            # the mean is made of the maps in the cohort's pose (not a blend of turned ones)
             first, _ = self._map(items, template, "correspondence (medoid)",
                                  first_pass=True)
-            medoid, template = template, mean_shape(template, self._points(first))
+            in_pose = qc.in_cohort_pose(_rotations(first))
+            medoid, template = template, mean_shape(template, self._points(first)[in_pose])
             onto = similarity_procrustes(np.asarray(template.vertices),
                                          np.asarray(medoid.vertices))
             earlier = [(fit, onto) for fit in first]
-        fits, table = self._map(items, template, "correspondence", earlier=earlier)
+        fits, rows = self._map(items, template, "correspondence", earlier=earlier)
         self.template_, self.template_index_ = template, index
         self.n_vertices_ = template.n_vertices
-        self.qc_ = table
+        self.pose_reference_ = qc.cohort_pose(_rotations(fits))
+        self.median_scale_ = float(np.median([fit.transform.scale for fit in fits]))
+        self.qc_ = self._qc_table(fits, rows)
         if self.qc_warning:
-            _warn_qc(table)
+            _warn_qc(self.qc_)
         return self._points(fits)
 
     def fit_transform(self, X, y=None):
@@ -397,9 +411,9 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
     def transform_with_qc(self, X):
         """:meth:`transform` and the QC table of the meshes mapped (as ``qc_``)."""
         check_is_fitted(self, "template_")
-        fits, table = self._map(_as_items(X, "BoneCorrespondence"), self.template_,
-                                "correspondence")
-        return self._points(fits), table
+        fits, rows = self._map(_as_items(X, "BoneCorrespondence"), self.template_,
+                               "correspondence")
+        return self._points(fits), self._qc_table(fits, rows)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -408,16 +422,34 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         return tags
 
 
+def _rotations(fits) -> np.ndarray:
+    return np.stack([fit.transform.rotation for fit in fits]) if fits else np.empty((0, 3, 3))
+
+
 def _warn_qc(table: pd.DataFrame) -> None:
-    bad = table[qc.qc_failures(table).any(axis=1)]
+    failed = qc.qc_failures(table)
+    bad = table[failed.any(axis=1)].sort_values("residual", ascending=False)
     if bad.empty:
         return
-    bad = bad.sort_values("residual", ascending=False)
-    shown = "; ".join(
-        f"{row.mesh} (residual {row.residual:.3f}, ambiguity {row.ambiguity:.2f}, coverage "
-        f"{row.coverage:.2f}{', mirrored?' if not row.orientation_ok else ''})"
-        for row in bad.head(5).itertuples())
+    shown = "; ".join(f"{row.mesh} ({_failure_text(row, failed.loc[row.Index])})"
+                      for row in bad.head(5).itertuples())
     more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
     warn(f"{len(bad)} of {len(table)} correspondences failed a quality check: {shown}"
-         f"{more}. Check the side (mirror_mesh for left bones), the frame and the "
-         f"surface; see BoneCorrespondence.qc_", CorrespondenceWarning)
+         f"{more}. Check the side (mirror_mesh for left bones), the frame (a mesh turned "
+         f"by about 180 degrees from the cohort's pose is a half-turned map; "
+         f"init='frame' keeps meshes that share the scanner's frame in it), the units "
+         f"and the surface; see BoneCorrespondence.qc_", CorrespondenceWarning)
+
+
+def _failure_text(row, failed) -> str:
+    """The values of one QC row, the failed checks first."""
+    text = {"residual": f"residual {row.residual:.3f}",
+            "ambiguity": f"ambiguity {row.ambiguity:.2f}",
+            "coverage": f"coverage {row.coverage:.2f}",
+            "orientation": "mirrored?",
+            "pose": f"turned {row.pose_deviation:.0f} degrees from the cohort's pose",
+            "scale": f"{row.relative_scale:.3g} times the cohort's median size"}
+    first = [text[check] for check in text if failed[check]]
+    rest = [text[check] for check in ("residual", "ambiguity", "coverage")
+            if not failed[check]]
+    return ", ".join(first + rest)

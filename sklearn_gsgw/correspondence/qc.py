@@ -15,6 +15,15 @@ area), so a bone in millimetres and the same bone in metres get the same numbers
   ``MIRROR_ADVANTAGE``) and about as well as the pose used: a left bone given as a right
   one, or the reverse. A bone nearly symmetric under a reflection fits both ways and
   passes.
+- ``pose_deviation``: the angle (degrees) between the rotation of the mesh's similarity and
+  the cohort's pose (:func:`cohort_pose`: the rotation shared by the most meshes of the
+  fitted cohort). A mesh turned by more than ``MAX_POSE_DEVIATION`` from a cohort that
+  shares a frame is a half-turned map (a near-symmetric bone, or two groups whose shapes
+  differ enough for a flip to fit better) or a mesh scanned in another frame; NaN when the
+  fitted cohort shares no frame.
+- ``relative_scale``: the similarity's scale over the median scale of the fitted cohort;
+  a mesh outside ``SCALE_RANGE`` is in other units (metres among millimetres) or another
+  bone.
 - ``coverage``: the area fraction of the template reached by the inverse map. Points of
   the subject (its vertices and triangle centroids) are mapped to their closest point on
   the template carried onto the subject; the template vertices of the triangles hit count
@@ -40,9 +49,58 @@ MIRROR_ADVANTAGE = 0.9
 MAX_RESIDUAL = 0.05
 MAX_AMBIGUITY = 0.97
 MIN_COVERAGE = 0.9
+MAX_POSE_DEVIATION = 90.0
+SCALE_RANGE = (0.5, 2.0)
+
+#: The fitted cohort shares a frame when at least half of its meshes' rotations lie within
+#: this angle (degrees) of the cohort's pose.
+SHARED_FRAME_DEGREES = 45.0
 
 QC_COLUMNS = ["mesh", "residual", "ambiguity", "orientation_ok", "coverage", "frame",
-              "scale", "rotation_degrees"]
+              "scale", "rotation_degrees", "pose_deviation", "relative_scale"]
+
+
+def rotation_angles(rotations: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The angles (degrees) between each of ``rotations`` (k, 3, 3) and ``reference``
+    (3, 3): ``arccos((trace(R_ref^T R) - 1) / 2)``."""
+    cosine = (np.einsum("ij,kij->k", reference, rotations) - 1.0) / 2.0
+    return np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+
+
+def cohort_pose(rotations: np.ndarray) -> np.ndarray | None:
+    """The pose the fitted meshes share: among the rotations (k, 3, 3), the one with the
+    most others within ``SHARED_FRAME_DEGREES``, ties to the one nearest the identity
+    (the template's own frame); None when fewer than half of them are that near it (the
+    meshes come in different frames)."""
+    rotations = np.asarray(rotations, dtype=np.float64)
+    if not len(rotations):
+        return None
+    near = np.stack([rotation_angles(rotations, R) <= SHARED_FRAME_DEGREES
+                     for R in rotations])
+    counts = near.sum(axis=1)
+    from_identity = rotation_angles(rotations, np.eye(3))
+    best = int(np.lexsort((from_identity, -counts))[0])
+    return rotations[best].copy() if 2 * counts[best] >= len(rotations) else None
+
+
+def in_cohort_pose(rotations: np.ndarray) -> np.ndarray:
+    """Boolean (k,): the rotations within ``MAX_POSE_DEVIATION`` of :func:`cohort_pose`
+    (all True when the meshes share no frame)."""
+    rotations = np.asarray(rotations, dtype=np.float64)
+    pose = cohort_pose(rotations)
+    if pose is None:
+        return np.ones(len(rotations), dtype=bool)
+    return rotation_angles(rotations, pose) <= MAX_POSE_DEVIATION
+
+
+def cohort_columns(table: pd.DataFrame, rotations: np.ndarray, reference, median_scale):
+    """``table`` with ``pose_deviation`` (NaN without a ``reference`` pose) and
+    ``relative_scale`` (``scale / median_scale``) filled in."""
+    table = table.copy()
+    table["pose_deviation"] = (rotation_angles(np.asarray(rotations), reference)
+                               if reference is not None and len(table) else np.nan)
+    table["relative_scale"] = table["scale"] / median_scale
+    return table
 
 
 def procrustes_residual(template_vertices, template_areas, points, subject_area) -> float:
@@ -83,15 +141,22 @@ def qc_row(name, fit, template, subject) -> dict:
         "scale": float(fit.transform.scale),
         "rotation_degrees": float(np.degrees(
             Rotation.from_matrix(fit.transform.rotation).magnitude())),
+        "pose_deviation": np.nan,
+        "relative_scale": np.nan,
     }
 
 
 def qc_failures(table: pd.DataFrame) -> pd.DataFrame:
     """One boolean column per check of a QC table (``residual``, ``ambiguity``,
-    ``orientation``, ``coverage``), True where the mesh fails it: ``residual >
-    MAX_RESIDUAL``, ``ambiguity > MAX_AMBIGUITY``, ``orientation_ok`` False, ``coverage <
-    MIN_COVERAGE``."""
+    ``orientation``, ``coverage``, ``pose``, ``scale``), True where the mesh fails it:
+    ``residual > MAX_RESIDUAL``, ``ambiguity > MAX_AMBIGUITY``, ``orientation_ok`` False,
+    ``coverage < MIN_COVERAGE``, ``pose_deviation > MAX_POSE_DEVIATION``,
+    ``relative_scale`` outside ``SCALE_RANGE``."""
+    low, high = SCALE_RANGE
     return pd.DataFrame({"residual": table.residual > MAX_RESIDUAL,
                          "ambiguity": table.ambiguity > MAX_AMBIGUITY,
                          "orientation": ~table.orientation_ok.astype(bool),
-                         "coverage": table.coverage < MIN_COVERAGE}, index=table.index)
+                         "coverage": table.coverage < MIN_COVERAGE,
+                         "pose": table.pose_deviation > MAX_POSE_DEVIATION,
+                         "scale": (table.relative_scale < low) | (table.relative_scale > high)},
+                        index=table.index)

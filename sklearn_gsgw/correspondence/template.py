@@ -7,11 +7,12 @@
   ``MEDOID_CANDIDATES`` candidates spread over the input order), remeshed to about
   ``n_vertices`` vertices.
 - ``"mean"``: the medoid refined once into the mean shape: every mesh is mapped onto the
-  medoid, the corresponding points are superimposed by generalized Procrustes analysis
-  (with scaling), and the consensus, brought back to the medoid's position, orientation
-  and mean centroid size, becomes the template (the medoid's triangles, the mean's
-  vertices). It is smoother than any one bone and equally far from all of them, which
-  lowers the bias of the maps.
+  medoid, the corresponding points of the maps in the cohort's pose
+  (:func:`~sklearn_gsgw.correspondence.qc.in_cohort_pose`: a half-turned map is left out)
+  are superimposed by generalized Procrustes analysis (with scaling), and the consensus,
+  brought back to the medoid's position, orientation and mean centroid size, becomes the
+  template (the medoid's triangles, the mean's vertices). It is smoother than any one
+  bone and equally far from all of them, which lowers the bias of the maps.
 """
 
 from __future__ import annotations

@@ -300,18 +300,49 @@ def run_maps(solved, tested, settings, notes: list) -> dict:
     return maps
 
 
+#: Failed correspondence checks whose rates differ by at least this between two groups
+#: (and fail at least ``MIN_GROUP_SPLIT`` meshes) make the study warn that the map may
+#: show the correspondence's differences rather than the bones'.
+GROUP_SPLIT_RATE = 0.5
+MIN_GROUP_SPLIT = 2
+
+
 def qc_notes(maps: Sequence[BoneSideMap]) -> list[str]:
-    """One note for the mapped bone-sides whose correspondences failed a check."""
-    failing = []
+    """One note for the mapped bone-sides whose correspondences failed a check, and one
+    per bone-side whose failures fall mostly in one group (:func:`group_split`)."""
+    failing, split = [], []
     for m in maps:
         counts = m.qc_failed().sum()
         shown = ", ".join(f"{int(n)} {check}" for check, n in counts.items() if n)
         if shown:
             failing.append(f"{m.bone}:{m.side} ({shown} of {m.n_subjects})")
+        text = group_split(m)
+        if text:
+            split.append(f"maps: {m.bone}:{m.side}: the failed correspondence checks fall "
+                         f"mostly in one group ({text}): the map may show how the bones "
+                         f"were mapped rather than how they differ (a pose turned in one "
+                         f"group compares half-turned bones with upright ones); see "
+                         f"maps/*_qc.csv, pose_deviation")
     if not failing:
-        return []
+        return split
     return ["maps: correspondence checks failed (see the correspondence QC table and "
-            f"maps/*_qc.csv): {'; '.join(failing)}"]
+            f"maps/*_qc.csv): {'; '.join(failing)}", *split]
+
+
+def group_split(m: BoneSideMap) -> str:
+    """``"M 5 of 5, F 0 of 5"`` when the share of meshes failing a check differs by at
+    least ``GROUP_SPLIT_RATE`` between two groups and at least ``MIN_GROUP_SPLIT`` fail,
+    else ``""``."""
+    failed = m.qc_failed().any(axis=1).to_numpy()
+    groups = np.asarray(m.groups)
+    if failed.sum() < MIN_GROUP_SPLIT:
+        return ""
+    rates = {g: failed[groups == g].mean() for g in m.classes}
+    if max(rates.values()) - min(rates.values()) < GROUP_SPLIT_RATE:
+        return ""
+    ordered = sorted(m.classes, key=lambda g: -rates[g])
+    return ", ".join(f"{g} {int(failed[groups == g].sum())} of {int((groups == g).sum())}"
+                     for g in ordered)
 
 
 def maps_record(settings, maps: dict) -> dict:

@@ -19,11 +19,17 @@ import html
 import numpy as np
 
 from ..correspondence._geometry import vertex_areas
-from ..correspondence.qc import MAX_AMBIGUITY, MAX_RESIDUAL, MIN_COVERAGE
+from ..correspondence.qc import (
+    MAX_AMBIGUITY,
+    MAX_POSE_DEVIATION,
+    MAX_RESIDUAL,
+    MIN_COVERAGE,
+    SCALE_RANGE,
+)
 from .map_figures import plot_effect_map, plot_shape_modes
 from .map_files import map_stem
 from .map_view import PLOTLY_HINT, effect_views_html, plotly_available
-from .maps import BoneSideMap
+from .maps import BoneSideMap, group_split
 from .names import bone_label, side_label
 from .plotting import _new_figure
 from .report_tables import Cell, Grid, format_pvalue, html_grid, markdown_grid
@@ -150,22 +156,34 @@ def _qc_grid(maps: list, side: str) -> Grid:
     for m in maps:
         qc, failed = m.qc, m.qc_failed()
         flipped = qc.loc[failed["orientation"], "mesh"].tolist()
+        turned = qc.loc[failed["pose"], "mesh"].tolist()
+        sized = qc.loc[failed["scale"], "mesh"].tolist()
+        split = group_split(m)
         index.append(bone_label(m.bone))
         rows.append([_worst(qc, "residual", True),
                      _worst(qc, "ambiguity", True),
                      Cell(f"{int(failed['ambiguity'].sum())} of {len(qc)}"),
                      Cell(", ".join(flipped) if flipped else "none"),
+                     Cell(", ".join(turned) if turned else "none"),
+                     Cell(", ".join(sized) if sized else "none"),
                      _worst(qc, "coverage", False),
-                     Cell(f"{int(failed.any(axis=1).sum())} of {len(qc)}")])
+                     Cell(f"{int(failed.any(axis=1).sum())} of {len(qc)}"
+                          + (f" (mostly one group: {split})" if split else ""))])
     columns = [("residual", "worst (mesh)"), ("ambiguity", "worst (mesh)"),
                ("ambiguity", f"> {MAX_AMBIGUITY:g}"), ("orientation", "mirrored?"),
+               ("pose", f"turned > {MAX_POSE_DEVIATION:g} deg"),
+               ("size", "outside " + "-".join(f"{v:g}" for v in SCALE_RANGE)),
                ("coverage", "worst (mesh)"), ("", "meshes failing a check")]
     legend = [f"residual: RMS distance of the corresponding points from the moved template "
               f"over sqrt(area), limit {MAX_RESIDUAL:g}; ambiguity: residual of the pose "
               f"over that of the best other pose (half turns), limit {MAX_AMBIGUITY:g} "
               f"(near-symmetric bones come close to 1: the common frame decides); "
               f"mirrored?: meshes whose mirror image fits clearly better (a left bone "
-              f"given as a right one); coverage: share of the template reached by the "
+              f"given as a right one); pose: meshes turned by more than "
+              f"{MAX_POSE_DEVIATION:g} degrees from the pose most meshes share (a "
+              f"half-turned map, or another scanner frame); size: meshes whose scale is "
+              f"outside {SCALE_RANGE[0]:g}-{SCALE_RANGE[1]:g} times the median (other units "
+              f"or another bone); coverage: share of the template reached by the "
               f"inverse map, limit {MIN_COVERAGE:g}. Every mesh: maps/<side>_<bone>_qc.csv"]
     return Grid("Bone", index, columns, rows,
                 caption=f"{side_label(side)}: correspondence quality checks", legend=legend)

@@ -244,7 +244,7 @@ def test_qc_is_scale_invariant_and_points_scale_with_the_mesh(bones):
 
 def test_a_left_bone_given_as_a_right_one_is_flagged_and_named(bones):
     rights, lefts = bones
-    with pytest.warns(CorrespondenceWarning, match=r"90001_tpm_L \(residual .*mirrored\?"):
+    with pytest.warns(CorrespondenceWarning, match=r"90001_tpm_L \(mirrored\?, .*residual "):
         model = BoneCorrespondence(template=rights[0]).fit([rights[1], lefts[0]])
     assert model.qc_.orientation_ok.tolist() == [True, False]
     with warnings.catch_warnings():
@@ -260,7 +260,8 @@ def test_qc_warning_false_leaves_the_failed_checks_to_qc(bones):
         model = BoneCorrespondence(template=rights[0], qc_warning=False).fit(
             [rights[1], lefts[0]])
     failed = qc.qc_failures(model.qc_)
-    assert list(failed.columns) == ["residual", "ambiguity", "orientation", "coverage"]
+    assert list(failed.columns) == ["residual", "ambiguity", "orientation", "coverage",
+                                    "pose", "scale"]
     assert failed["orientation"].tolist() == [False, True]
     assert failed["orientation"].tolist() == (~model.qc_.orientation_ok).tolist()
 

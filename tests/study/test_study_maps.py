@@ -12,6 +12,7 @@ from threadpoolctl import threadpool_limits
 
 from sklearn_gsgw.cli import main
 from sklearn_gsgw.correspondence import BoneCorrespondence, CorrespondenceWarning
+from sklearn_gsgw.correspondence.qc import qc_failures
 from sklearn_gsgw.datasets import load_manifest, make_carpal_cohort
 from sklearn_gsgw.io import load_mesh, load_point_data, save_mesh
 from sklearn_gsgw.stats import VertexwiseGroupTest
@@ -19,7 +20,7 @@ from sklearn_gsgw.study import run_study, write_report
 from sklearn_gsgw.study.group_tests import bone_side_seed
 from sklearn_gsgw.study.map_files import point_data
 from sklearn_gsgw.study.map_view import plotly_available
-from sklearn_gsgw.study.maps import check_maps
+from sklearn_gsgw.study.maps import check_maps, group_split
 
 #: Small and fast: 4 + 4 subjects (70 relabelings, all enumerated), 302 vertices.
 STUDY = dict(descriptors=("gsgw",), n_eigs=11, resolution=5, n_components=3,
@@ -232,3 +233,43 @@ def test_a_skipped_mesh_leaves_the_maps_aligned_with_their_subjects(manifest, tm
     assert m.n_subjects == 7 and table.loc[first, "subject"] not in m.subjects.tolist()
     for subject, mesh in zip(m.subjects, m.qc["mesh"].astype(str), strict=True):
         assert f"{subject}_tpm_R.vtk" in mesh
+
+
+def test_failed_checks_in_one_group_only_are_reported_as_such():
+    # 5 + 5 trapezia whose sexes differ so much that every man is mapped half-turned
+    table = make_carpal_cohort(5, 5, 502, bones=["tpm"], random_state=0, shape_effect=0.2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = run_study(table, maps="tpm:R", **{**STUDY, "n_permutations": 19})
+    m = result.maps[("R", "tpm")]
+    turned = m.qc.pose_deviation.to_numpy() > 90
+    assert turned.tolist() == (m.groups == "M").tolist()
+    split = [n for n in result.notes if "fall mostly in one group" in n]
+    assert split == [
+        "maps: tpm:R: the failed correspondence checks fall mostly in one group (M 5 of 5, "
+        "F 0 of 5): the map may show how the bones were mapped rather than how they differ "
+        "(a pose turned in one group compares half-turned bones with upright ones); see "
+        "maps/*_qc.csv, pose_deviation"]
+
+
+def test_group_split_needs_a_difference_in_the_failure_rates():
+    qc = pd.DataFrame({"mesh": list("abcdef"), "residual": [0.01] * 6,
+                       "ambiguity": [0.5] * 6, "orientation_ok": [True] * 6,
+                       "coverage": [1.0] * 6, "pose_deviation": [1, 2, 170, 3, 175, 4.0],
+                       "relative_scale": [1.0] * 6})
+    m = _FailedChecks(qc, np.array(["F", "F", "M", "F", "M", "M"]))
+    assert group_split(m) == "M 2 of 3, F 0 of 3"
+    qc.loc[1, "pose_deviation"] = 178.0  # one F fails too: rates 2/3 against 1/3
+    assert group_split(m) == ""
+    qc.loc[[1, 4], "pose_deviation"] = 1.0  # one failure is not a split
+    assert group_split(m) == ""
+
+
+class _FailedChecks:
+    """The parts of a BoneSideMap that group_split reads."""
+
+    def __init__(self, qc, groups):
+        self.qc, self.groups, self.classes = qc, groups, np.unique(groups)
+
+    def qc_failed(self):
+        return qc_failures(self.qc)
