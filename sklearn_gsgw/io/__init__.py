@@ -1,6 +1,8 @@
 """Mesh input and output: :func:`load_mesh` reads files, :func:`as_mesh` coerces anything
-mesh-like, :func:`save_mesh` writes a mesh (with point data) and :func:`load_point_data`
-reads the point data of a VTK file back.
+mesh-like, :func:`save_mesh` writes a mesh (with point data and the coordinate system it is
+in), :func:`load_point_data` reads the point data of a VTK file back and
+:func:`read_coordinate_system` the coordinate system a file declares (3D Slicer's
+``SPACE=LPS`` or ``SPACE=RAS``).
 
 This is the single coercion point of the library: every estimator that accepts
 meshes calls :func:`as_mesh` on each item, then :func:`sklearn_gsgw.mesh.check_mesh`.
@@ -22,7 +24,7 @@ each count a file declares with the data it holds before allocating from it, and
 a ``ValueError`` whose message starts with the file's path, as given.
 
 The module is longer than 500 lines for its docstrings (the contracts and Examples of the
-four entry points, more than half of it); its code, under 230 lines, is the one coercion
+five entry points, more than half of it); its code, under 240 lines, is the one coercion
 point the package reads meshes through.
 """
 
@@ -39,17 +41,24 @@ import numpy as np
 from .._trimesh import TriMesh
 from ._polygons import fan_triangulate
 from ._sniff import guess_format
+from ._space import COORDINATE_SYSTEMS, system_in_comments, system_in_field, system_in_text
 from .inventor import read_inventor
-from .obj import read_obj
+from .obj import read_obj, read_obj_comment
 from .off import read_off
-from .ply import read_ply
-from .stl import read_stl
-from .vtk_legacy import read_vtk_legacy, read_vtk_legacy_point_data
-from .vtk_xml import DEFAULT_MAX_INFLATED_BYTES, read_vtk_xml, read_vtk_xml_point_data
-from .writers import WRITE_FORMATS, write_mesh
+from .ply import read_ply, read_ply_comments
+from .stl import read_stl, read_stl_header
+from .vtk_legacy import read_vtk_legacy, read_vtk_legacy_point_data, read_vtk_legacy_title
+from .vtk_xml import (
+    DEFAULT_MAX_INFLATED_BYTES,
+    read_vtk_xml,
+    read_vtk_xml_point_data,
+    read_vtk_xml_space,
+)
+from .writers import SPACE_FORMATS, WRITE_FORMATS, write_mesh
 
 __all__ = ["MeshFileNotFoundError", "as_mesh", "load_mesh", "load_point_data", "save_mesh",
-           "SUPPORTED_FORMATS", "WRITE_FORMATS", "DEFAULT_MAX_INFLATED_BYTES"]
+           "read_coordinate_system", "SUPPORTED_FORMATS", "WRITE_FORMATS", "SPACE_FORMATS",
+           "COORDINATE_SYSTEMS", "DEFAULT_MAX_INFLATED_BYTES"]
 
 
 class MeshFileNotFoundError(FileNotFoundError, ValueError):
@@ -85,6 +94,16 @@ _READERS = {
     ".iv": read_inventor,
 }
 SUPPORTED_FORMATS = tuple(_READERS)
+
+# extension -> (the text or field that may declare the system: reader(file bytes, name),
+# the rule that finds the system in it)
+_DECLARATIONS = {
+    ".vtk": (read_vtk_legacy_title, system_in_text),
+    ".vtp": (read_vtk_xml_space, system_in_field),
+    ".stl": (read_stl_header, system_in_text),
+    ".ply": (read_ply_comments, system_in_comments),
+    ".obj": (read_obj_comment, system_in_text),
+}
 
 
 def load_mesh(path, *, name: str | None = None,
@@ -168,11 +187,16 @@ def load_mesh(path, *, name: str | None = None,
     except (MemoryError, OverflowError) as exc:
         raise _out_of_memory(where, data, exc) from None
     except ValueError as exc:
-        guess = guess_format(data)
-        if guess is None or guess[0] == suffix:
-            raise
-        raise ValueError(f"{exc}; its content looks like {guess[1]} file: rename it "
-                         f"{guess[0]} if it is one") from None
+        raise _with_format_guess(exc, data, suffix) from None
+
+
+def _with_format_guess(exc: ValueError, data: bytes, suffix: str) -> ValueError:
+    """``exc``, with what the content looks like when that is another format."""
+    guess = guess_format(data)
+    if guess is None or guess[0] == suffix:
+        return exc
+    return ValueError(f"{exc}; its content looks like {guess[1]} file: rename it "
+                      f"{guess[0]} if it is one")
 
 
 def load_point_data(path, *,
@@ -248,7 +272,84 @@ def load_point_data(path, *,
         raise _out_of_memory(where, data, exc) from None
 
 
-def save_mesh(mesh, path, *, point_data=None, binary: bool = True) -> Path:
+def read_coordinate_system(path) -> str | None:
+    """The anatomical coordinate system a mesh file declares, as 3D Slicer reads it.
+
+    3D Slicer writes the tag ``SPACE=LPS`` (its default since 4.11) or ``SPACE=RAS`` into
+    its model files. RAS and LPS differ by ``(x, y, z) -> (-x, -y, z)``, a half turn about
+    the superior axis: a mesh read in the wrong one lies turned beside its bones. The tag
+    is read from where Slicer puts it, by Slicer's rules (``SPACE=RAS`` anywhere in the
+    text gives RAS, else ``SPACE=LPS`` gives LPS):
+
+    - ``.vtk``: the title (second) line, its first 255 characters;
+    - ``.vtp``: the first value of the ``String`` array ``SPACE`` of the dataset's
+      ``FieldData`` (a value containing ``RAS`` or ``LPS``);
+    - ``.stl``: the header (binary: the 80 bytes up to the first NUL; ascii: the names
+      after ``solid``);
+    - ``.ply``: the header's ``comment`` lines, the first that declares one;
+    - ``.obj``: the comment lines that open the file.
+
+    ``.off`` and ``.iv`` files cannot declare one. Only the header is read; the
+    vertices are never changed by the tag (:func:`load_mesh` returns them as stored).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A mesh file of :data:`SUPPORTED_FORMATS`.
+
+    Returns
+    -------
+    {"LPS", "RAS"} or None
+        None when the file declares none (3D Slicer then assumes LPS).
+
+    Raises
+    ------
+    ValueError
+        Starting with the path, as for :func:`load_mesh`: an unknown extension, a missing
+        or unreadable file, a header that is not the format's (for ``.vtk``, ``.vtp``,
+        ``.stl`` and ``.ply``; the data after it are not read).
+
+    See Also
+    --------
+    save_mesh : Writes the tag, with ``coordinate_system=``.
+    load_mesh : Reads the vertices and faces.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from sklearn_gsgw.datasets import make_icosphere
+    >>> from sklearn_gsgw.io import read_coordinate_system, save_mesh
+    >>> mesh = make_icosphere(1)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     tagged = save_mesh(mesh, Path(folder) / "ball.vtk", coordinate_system="RAS")
+    ...     plain = save_mesh(mesh, Path(folder) / "ball.ply")
+    ...     print(read_coordinate_system(tagged), read_coordinate_system(plain))
+    ...     print(tagged.read_bytes().splitlines()[1].decode())  # the title line
+    RAS None
+    icosphere1 written by sklearn-gsgw SPACE=RAS
+    """
+    path = Path(os.fspath(path))
+    where = str(path)
+    suffix = path.suffix.lower()
+    if suffix not in _READERS:
+        raise ValueError(f"{where}: unknown mesh format {path.suffix or '(none)'!r}; "
+                         f"supported: {', '.join(SUPPORTED_FORMATS)}")
+    if suffix not in _DECLARATIONS:
+        _check_path(path, where)
+        return None
+    data = _read_bytes(path, where)
+    header, rule = _DECLARATIONS[suffix]
+    try:
+        return rule(header(data, where))
+    except (MemoryError, OverflowError) as exc:
+        raise _out_of_memory(where, data, exc) from None
+    except ValueError as exc:
+        raise _with_format_guess(exc, data, suffix) from None
+
+
+def save_mesh(mesh, path, *, point_data=None, binary: bool = True,
+              coordinate_system: str | None = None) -> Path:
     """Write a mesh, with per-vertex arrays where the format holds them.
 
     Parameters
@@ -270,6 +371,15 @@ def save_mesh(mesh, path, *, point_data=None, binary: bool = True) -> Path:
         Binary or ascii encoding for ``.vtk``, ``.vtp``, ``.ply`` and ``.stl``; ``.obj``
         and ``.off`` are always ascii. Ascii numbers are printed with ``repr`` (read back
         as the same float64); a binary STL holds float32 corners.
+    coordinate_system : {None, "LPS", "RAS"}, default None
+        The anatomical coordinate system the file declares, written as 3D Slicer writes
+        it and reads it (see :func:`read_coordinate_system`): ``SPACE=RAS`` at the end of
+        the ``.vtk`` title line, the ``String`` array ``SPACE`` in the ``.vtp``
+        ``FieldData``, ``SPACE=RAS`` in the ``.stl`` header (ascii: on the ``solid`` line),
+        a ``comment SPACE=RAS`` line in the ``.ply`` header and on the first comment line
+        of the ``.obj``. A declaration, not a conversion: the vertices are written as
+        they are. None declares none (3D Slicer then assumes LPS). ``.off`` cannot hold
+        one, so a system is refused for it.
 
     Returns
     -------
@@ -282,7 +392,8 @@ def save_mesh(mesh, path, *, point_data=None, binary: bool = True) -> Path:
         Starting with the path: an unknown suffix, a mesh with no faces, non-finite
         vertices or face indices out of range, a point data array of the wrong length,
         shape or type (named), point data for a format without it, non-finite point data
-        in an ascii VTK file (VTK's ascii readers do not read them), a missing folder or a
+        in an ascii VTK file (VTK's ascii readers do not read them), a coordinate system
+        other than None, ``"LPS"`` or ``"RAS"``, or one for ``.off``, a missing folder or a
         failed write. The file is written to a temporary file in the same folder and renamed
         over ``path``, so a failed write leaves no partial file. The inputs are not modified.
 
@@ -290,6 +401,7 @@ def save_mesh(mesh, path, *, point_data=None, binary: bool = True) -> Path:
     --------
     load_mesh : Reads the mesh back.
     load_point_data : Reads the point data of a ``.vtk`` or ``.vtp`` file back.
+    read_coordinate_system : Reads the coordinate system back.
 
     Examples
     --------
@@ -324,7 +436,8 @@ def save_mesh(mesh, path, *, point_data=None, binary: bool = True) -> Path:
         mesh = as_mesh(mesh)
     except (TypeError, ValueError) as exc:
         raise type(exc)(f"{where}: cannot write this mesh: {exc}") from None
-    return write_mesh(mesh, path, point_data=point_data, binary=binary)
+    return write_mesh(mesh, path, point_data=point_data, binary=binary,
+                      coordinate_system=coordinate_system)
 
 
 def _read_bytes(path: Path, where: str) -> bytes:

@@ -27,7 +27,7 @@ from ._polygons import (
     strip_bom,
 )
 
-__all__ = ["read_obj"]
+__all__ = ["read_obj", "read_obj_comment"]
 
 # a "v" or "f" statement (or "fo", the obsolete face keyword; not vt, vn, ...) and the rest
 # of its line
@@ -93,6 +93,22 @@ def _faces(rows, vertex_rows_before: np.ndarray, data: bytes, name: str) -> np.n
     index = np.where((corners == 0) | (index < 0), -1, index)
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     return fan_triangulate(index, offsets, name)
+
+
+def read_obj_comment(data: bytes, name: str) -> str:
+    """The comment that opens an OBJ file, as VTK's reader gives it: the text after ``#``
+    of each line from the first on while the lines are comments (blanks before ``#`` are
+    skipped, a blank line ends it), one line each. The vertices and faces are not read."""
+    data, comment, start = strip_bom(data), [], 0
+    while start < len(data):
+        end = data.find(b"\n", start)
+        end = len(data) if end < 0 else end
+        text = data[start:end].lstrip(b" \t")
+        if not text.startswith(b"#"):
+            break
+        comment.append(text[1:].lstrip(b" \t").rstrip(b"\r").decode("latin-1") + "\n")
+        start = end + 1
+    return "".join(comment)
 
 
 def read_obj(data: bytes, name: str):

@@ -35,7 +35,7 @@ from ._polygons import (
     strip_bom,
 )
 
-__all__ = ["read_ply"]
+__all__ = ["read_ply", "read_ply_comments"]
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -64,9 +64,11 @@ def _parse_header(data: bytes, name: str):
     end = match.start()
     newline = data.find(b"\n", end)
     body_start = len(data) if newline < 0 else newline + 1
-    fmt, elements = None, []
+    fmt, elements, comments = None, [], []
     for raw in data[:end].decode("ascii", errors="replace").splitlines()[1:]:
         words = raw.split()
+        if words[:1] == ["comment"]:
+            comments.append(raw.split(None, 1)[1] if len(words) > 1 else "")
         if not words or words[0] in ("comment", "obj_info"):
             continue
         try:
@@ -89,7 +91,7 @@ def _parse_header(data: bytes, name: str):
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
         raise ValueError(f"{name}: unknown PLY format {fmt!r}")
     _check_unique(elements, name)
-    return fmt, elements, body_start
+    return fmt, elements, body_start, comments
 
 
 def _check_unique(elements, name: str) -> None:
@@ -357,10 +359,16 @@ def _integers(values: np.ndarray, name: str) -> np.ndarray:
     return as_integers(values, name, "PLY face indices")
 
 
+def read_ply_comments(data: bytes, name: str) -> list[str]:
+    """The ``comment`` lines of a PLY header, each the text after the keyword, in order;
+    the header is checked as :func:`read_ply` checks it, the data are not read."""
+    return _parse_header(strip_bom(data), name)[3]
+
+
 def read_ply(data: bytes, name: str):
     """Parse a PLY file; return ``(vertices (m, 3), faces (n, 3))``."""
     data = strip_bom(data)  # before the header, which is text even in a binary file
-    fmt, elements, body_start = _parse_header(data, name)
+    fmt, elements, body_start, _ = _parse_header(data, name)
     body = data[body_start:]
     if fmt == "ascii":
         check_text_end(data, name)

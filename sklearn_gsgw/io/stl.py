@@ -26,7 +26,7 @@ import numpy as np
 
 from ._polygons import line_number, merge_exact_duplicates, parse_numbers, strip_bom
 
-__all__ = ["read_stl"]
+__all__ = ["read_stl", "read_stl_header"]
 
 _RECORD = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
 _NUMBER = rb"(\S+)"
@@ -44,6 +44,10 @@ _FACET_START = re.compile(rb"\bfacet\b", re.IGNORECASE)
 _NAME_LINE = re.compile(rb"(?:^|(?<=\r))[ \t]*solid\b(?:(?!\bfacet\s+normal\b)[^\r\n])*"
                         rb"|\bendsolid\b[^\r\n]*", re.IGNORECASE | re.MULTILINE)
 
+# the name of each solid of an ascii file: what follows "solid" on its line
+_SOLID_NAME = re.compile(rb"(?:^|(?<=\r))[ \t]*solid\b[ \t]*([^\r\n]*)",
+                         re.IGNORECASE | re.MULTILINE)
+
 
 def _binary_count(data: bytes):
     return int(np.frombuffer(data, "<u4", 1, 80)[0]) if len(data) >= 84 else None
@@ -55,7 +59,8 @@ def _is_ascii(data: bytes) -> bool:
     return data.lstrip()[:5].lower() == b"solid" and b"\0" not in data
 
 
-def _read_binary(data: bytes, name: str):
+def _check_binary(data: bytes, name: str) -> int:
+    """The triangle count of a binary STL whose size matches it; else a ValueError."""
     n = _binary_count(data)
     if n is None:
         raise ValueError(f"{name}: too short for a binary STL ({len(data)} bytes, the header "
@@ -70,6 +75,11 @@ def _read_binary(data: bytes, name: str):
         )
     if n == 0:
         raise ValueError(f"{name}: the binary STL declares 0 triangles: no surface")
+    return n
+
+
+def _read_binary(data: bytes, name: str):
+    n = _check_binary(data, name)
     corners = np.frombuffer(data, _RECORD, n, 84)["corners"].reshape(-1, 3)
     return corners.astype(np.float64)
 
@@ -93,16 +103,27 @@ def _read_ascii(data: bytes, name: str):
     return parse_numbers(tokens, np.float64, name, "STL vertex").reshape(-1, 3)
 
 
+def _is_binary(data: bytes, text: bytes) -> bool:
+    """Read as binary: a file of exactly 84 + 50 n bytes, or one that is not ascii."""
+    n = _binary_count(data)
+    return (n is not None and len(data) == 84 + 50 * n) or not _is_ascii(text)
+
+
+def read_stl_header(data: bytes, name: str) -> str:
+    """The header of an STL file, as VTK's reader gives it: the 80-byte header up to its
+    first NUL byte (binary, whose size is checked as :func:`read_stl` checks it), or the
+    names after ``solid``, one line each (ascii). The triangles are not read."""
+    text = strip_bom(data)
+    if _is_binary(data, text):
+        _check_binary(data, name)
+        return data[:80].split(b"\0", 1)[0].decode("latin-1")
+    return "\n".join(m[1].decode("latin-1") for m in _SOLID_NAME.finditer(text))
+
+
 def read_stl(data: bytes, name: str):
     """Parse a binary or ascii STL; return ``(vertices (m, 3), faces (n, 3))`` with
     duplicate corners merged."""
-    n = _binary_count(data)
     text = strip_bom(data)  # a BOM only if ascii: a binary header may start with any bytes
-    if n is not None and len(data) == 84 + 50 * n:
-        corners = _read_binary(data, name)
-    elif _is_ascii(text):
-        corners = _read_ascii(text, name)
-    else:
-        corners = _read_binary(data, name)
+    corners = _read_binary(data, name) if _is_binary(data, text) else _read_ascii(text, name)
     faces = np.arange(len(corners), dtype=np.int64).reshape(-1, 3)
     return merge_exact_duplicates(corners, faces)

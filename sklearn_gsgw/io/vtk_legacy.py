@@ -29,7 +29,7 @@ from ._polygons import (
 )
 from .vtk_write import decode_name
 
-__all__ = ["read_vtk_legacy", "read_vtk_legacy_point_data"]
+__all__ = ["read_vtk_legacy", "read_vtk_legacy_point_data", "read_vtk_legacy_title"]
 
 _TYPES = {
     "bit": None,
@@ -56,6 +56,7 @@ class _Cursor:
     def __init__(self, data: bytes, name: str):
         self.data, self.name, self.pos = data, name, 0
         self.binary = False
+        self.title = ""
 
     def error(self, message: str) -> ValueError:
         return ValueError(f"{self.name}: {message}")
@@ -148,7 +149,10 @@ def _read_header(cursor: _Cursor) -> tuple[int, int]:
         raise cursor.error(
             "not a legacy VTK file (the first line must be '# vtk DataFile Version x.y')"
         )
-    cursor.raw_line()  # title
+    start = cursor.pos
+    cursor.raw_line()
+    # the title as VTK reads it: at most 255 characters of the line
+    cursor.title = cursor.data[start:cursor.pos].rstrip(b"\n")[:255].decode("latin-1")
     encoding = (cursor.line() or "").upper()
     if encoding not in ("ASCII", "BINARY"):
         raise cursor.error(f"expected ASCII or BINARY on line 3, got {encoding[:40]!r}")
@@ -250,6 +254,15 @@ def _open(data: bytes, name: str):
     if not cursor.binary:
         check_text_end(data, name)
     return cursor, major >= 5
+
+
+def read_vtk_legacy_title(data: bytes, name: str) -> str:
+    """The title (second) line of a legacy VTK POLYDATA file, as VTK reads it (its first
+    255 characters); the header is checked as :func:`read_vtk_legacy` checks it, the
+    data are not read."""
+    cursor = _Cursor(strip_bom(data), name)
+    _read_header(cursor)
+    return cursor.title
 
 
 def read_vtk_legacy(data: bytes, name: str):

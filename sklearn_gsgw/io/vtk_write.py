@@ -67,15 +67,22 @@ def _legacy_block(values: np.ndarray, binary: bool, dtype: str) -> bytes:
     return "".join(" ".join(map(repr, row)) + "\n" for row in values.tolist()).encode()
 
 
-def _title(mesh: TriMesh) -> str:
+def _title(mesh: TriMesh, space: str | None) -> str:
+    """``<name> written by sklearn-gsgw`` and the tag ``SPACE=<space>``, in the 255
+    characters VTK reads (the name shortened); ``SPACE=`` in the name becomes ``SPACE_``,
+    which declares nothing."""
     name = "".join(c if c.isprintable() and c.isascii() else "_" for c in str(mesh.name))
-    return f"{name} written by sklearn-gsgw"[:255]
+    signature = " written by sklearn-gsgw" + (f" SPACE={space}" if space else "")
+    return name.replace("SPACE=", "SPACE_")[:255 - len(signature)] + signature
 
 
-def write_vtk_legacy(mesh: TriMesh, point_data: dict, binary: bool, where: str) -> bytes:
-    """Legacy VTK 4.2 POLYDATA; ``point_data``: name -> float64 (m, c)."""
+def write_vtk_legacy(mesh: TriMesh, point_data: dict, binary: bool, where: str,
+                     space: str | None) -> bytes:
+    """Legacy VTK 4.2 POLYDATA; ``point_data``: name -> float64 (m, c); ``space``: the
+    coordinate system of the title line (None: none)."""
     m, n = mesh.n_vertices, mesh.n_faces
-    out = [f"# vtk DataFile Version 4.2\n{_title(mesh)}\n{'BINARY' if binary else 'ASCII'}\n"
+    out = [f"# vtk DataFile Version 4.2\n{_title(mesh, space)}\n"
+           f"{'BINARY' if binary else 'ASCII'}\n"
            f"DATASET POLYDATA\nPOINTS {m} double\n".encode(),
            _legacy_block(mesh.vertices, binary, ">f8"),
            f"POLYGONS {n} {4 * n}\n".encode(),
@@ -109,8 +116,20 @@ def _xml_array(values: np.ndarray, vtk_type: str, attributes: str, binary: bool)
             f"{text}</DataArray>\n")
 
 
-def write_vtk_xml(mesh: TriMesh, point_data: dict, binary: bool, where: str) -> bytes:
-    """VTK XML PolyData, one piece; ``point_data``: name -> float64 (m, c)."""
+def _field_data(space: str | None) -> str:
+    """The dataset's ``FieldData`` with the ``String`` array ``SPACE`` (its bytes as
+    numbers, ending in 0), as 3D Slicer writes the coordinate system; ``""`` for None."""
+    if not space:
+        return ""
+    codes = " ".join(str(b) for b in space.encode() + b"\0")
+    return ('<FieldData>\n<Array type="String" Name="SPACE" NumberOfTuples="1" '
+            f'format="ascii">{codes}</Array>\n</FieldData>\n')
+
+
+def write_vtk_xml(mesh: TriMesh, point_data: dict, binary: bool, where: str,
+                  space: str | None) -> bytes:
+    """VTK XML PolyData, one piece; ``point_data``: name -> float64 (m, c); ``space``: the
+    coordinate system of the ``FieldData`` (None: none)."""
     m, n = mesh.n_vertices, mesh.n_faces
     arrays = "".join(
         _xml_array(values, "Float64", f"Name={quoteattr(name)} "
@@ -119,8 +138,8 @@ def write_vtk_xml(mesh: TriMesh, point_data: dict, binary: bool, where: str) -> 
     offsets = np.arange(3, 3 * n + 1, 3, dtype=np.int64)
     return (
         '<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" '
-        'byte_order="LittleEndian" header_type="UInt64">\n<PolyData>\n'
-        f'<Piece NumberOfPoints="{m}" NumberOfVerts="0" NumberOfLines="0" '
+        'byte_order="LittleEndian" header_type="UInt64">\n<PolyData>\n' + _field_data(space)
+        + f'<Piece NumberOfPoints="{m}" NumberOfVerts="0" NumberOfLines="0" '
         f'NumberOfStrips="0" NumberOfPolys="{n}">\n'
         + (f"<PointData>\n{arrays}</PointData>\n" if point_data else "")
         + "<Points>\n" + _xml_array(mesh.vertices, "Float64", 'Name="Points" '

@@ -48,8 +48,8 @@ from ._polygons import (
     to_global_indices,
 )
 
-__all__ = ["DEFAULT_MAX_INFLATED_BYTES", "MAX_FILE_INFLATION", "MAX_INFLATION", "read_vtk_xml",
-           "read_vtk_xml_point_data"]
+__all__ = ["DEFAULT_MAX_INFLATED_BYTES", "MAX_FILE_INFLATION", "MAX_INFLATION",
+           "MAX_STRING_BYTES", "read_vtk_xml", "read_vtk_xml_point_data", "read_vtk_xml_space"]
 
 _TYPES = {
     "Int8": "i1", "UInt8": "u1", "Int16": "i2", "UInt16": "u2", "Int32": "i4",
@@ -67,6 +67,9 @@ MAX_INFLATION = 1032
 #: size: real meshes compress less than 12 times (a planar integer grid with lzma), so a
 #: larger ratio is a decompression bomb whose mesh would cost memory out of proportion.
 MAX_FILE_INFLATION = 100
+#: Most bytes a ``String`` array of the dataset's ``FieldData`` may hold when its
+#: coordinate system is read (a name such as ``"RAS"`` takes 4).
+MAX_STRING_BYTES = 1 << 16
 #: Default of ``max_inflated_bytes``: the most bytes all compressed arrays of one file may
 #: inflate to (1 GiB); ``load_mesh(path, max_inflated_bytes=...)`` overrides it per call.
 DEFAULT_MAX_INFLATED_BYTES = 1 << 30
@@ -75,7 +78,8 @@ DEFAULT_MAX_INFLATED_BYTES = 1 << 30
 class _File:
     """The parsed XML tree plus what is needed to decode its binary data arrays."""
 
-    def __init__(self, data: bytes, name: str, max_inflated_bytes: int | None):
+    def __init__(self, data: bytes, name: str, max_inflated_bytes: int | None, *,
+                 header_only: bool = False):
         self.name, self.file_size, self.max_inflated = name, len(data), max_inflated_bytes
         self.inflated = self.geometry_inflated = 0
         self.geometry = True  # whether the array being read counts against the file ratio
@@ -83,10 +87,7 @@ class _File:
         if b"<!ENTITY" in xml_bytes:
             raise ValueError(f"{name}: the XML declares entities, which a VTK file never "
                              "does; refused")
-        try:
-            self.root = ET.fromstring(xml_bytes)
-        except ET.ParseError as exc:
-            raise ValueError(f"{name}: not a valid VTK XML file ({exc})") from None
+        self.root = _parse_xml(xml_bytes, name, header_only)
         if self.root.tag != "VTKFile":
             raise ValueError(f"{name}: not a VTK XML file (root element <{self.root.tag}>)")
         kind = self.root.get("type")
@@ -102,6 +103,8 @@ class _File:
             raise ValueError(f"{name}: unsupported compressor {compressor!r}")
         self.decompress = _DECOMPRESSORS.get(compressor) if compressor else None
         appended = self.root.find("AppendedData")
+        if appended is None and self.appended is not None:  # after the part parsed
+            appended = _appended_tag(xml_bytes, name)
         self.appended_base64 = appended is not None and appended.get("encoding") == "base64"
 
     def error(self, message: str) -> ValueError:
@@ -136,15 +139,35 @@ class _File:
             kind = np.float64 if dtype.kind == "f" else np.int64
             return parse_numbers(tokens, kind, self.name, what)
         nbytes = n_values * dtype.itemsize
-        if fmt == "binary":
-            raw = self._inline_binary((element.text or "").strip().encode(), what, nbytes)
-        elif fmt == "appended":
-            raw = self._appended(self.count(element, "offset"), what, nbytes)
-        else:
-            raise self.error(f"{what}: unknown format {fmt!r}")
+        raw = self._encoded(element, fmt, what, nbytes)
         if len(raw) != nbytes:
             raise self._wrong_count(what, n_values, len(raw) / dtype.itemsize)
         return np.frombuffer(raw, dtype).astype(dtype.newbyteorder("="))
+
+    def first_string(self, element: ET.Element, what: str) -> str:
+        """The first value of a ``String`` array (its bytes up to the first NUL, UTF-8),
+        whose encoded size may be at most :data:`MAX_STRING_BYTES`."""
+        self.geometry = False
+        fmt = element.get("format", "ascii")
+        if fmt == "ascii":  # the bytes as numbers, each string ending in a 0
+            tokens = (element.text or "").encode().split()[:MAX_STRING_BYTES]
+            codes = parse_numbers(tokens, np.int64, self.name, what)
+            bad = codes[(codes < 0) | (codes > 255)]
+            if len(bad):
+                raise self.error(f"{what}: a String array holds bytes (0 to 255), not {bad[0]}")
+            raw = codes.astype(np.uint8).tobytes()
+        else:
+            raw = self._encoded(element, fmt, what, None)
+        return raw.split(b"\0", 1)[0].decode(errors="replace")
+
+    def _encoded(self, element: ET.Element, fmt: str, what: str, nbytes: int | None) -> bytes:
+        """The bytes of a ``binary`` or ``appended`` array; ``nbytes`` the size its piece
+        needs (None: the size its header declares, at most :data:`MAX_STRING_BYTES`)."""
+        if fmt == "binary":
+            return self._inline_binary((element.text or "").strip().encode(), what, nbytes)
+        if fmt == "appended":
+            return self._appended(self.count(element, "offset"), what, nbytes)
+        raise self.error(f"{what}: unknown format {fmt!r}")
 
     def _wrong_count(self, what: str, expected: int, found) -> ValueError:
         found = f"{found:g}" if isinstance(found, float) else found
@@ -234,7 +257,10 @@ class _File:
         n_blocks, block_size, last_size = (int(v) for v in header[:3])
         sizes = [int(v) for v in header[3:3 + n_blocks]]
         expected = block_size * (n_blocks - 1) + (last_size or block_size) if n_blocks else 0
-        if expected != nbytes:
+        if nbytes is None and expected > MAX_STRING_BYTES:
+            raise self.error(f"{what}: the compressed block header declares {expected} bytes, "
+                             f"more than the {MAX_STRING_BYTES} a String array may hold here")
+        if nbytes is not None and expected != nbytes:
             raise self.error(
                 f"{what}: the compressed block header declares {expected} bytes, but the "
                 f"piece's counts need {nbytes} (corrupt header or counts)"
@@ -293,6 +319,33 @@ class _File:
         if len(raw) < nbytes:
             raise self.error(f"{what}: data is truncated ({len(raw)} of {nbytes} bytes)")
         return raw[:nbytes]
+
+
+def _parse_xml(xml_bytes: bytes, name: str, header_only: bool) -> ET.Element:
+    """The XML tree; with ``header_only`` only what comes before the first ``<Piece`` (the
+    dataset's ``FieldData``), unless a ``<FieldData`` follows it."""
+    try:
+        cut = xml_bytes.find(b"<Piece") if header_only else -1
+        if cut < 0 or xml_bytes.find(b"<FieldData", cut) >= 0:
+            return ET.fromstring(xml_bytes)
+        parser = ET.XMLPullParser(events=("start",))
+        parser.feed(xml_bytes[:cut])
+        root = next((element for _, element in parser.read_events()), None)
+    except ET.ParseError as exc:
+        raise ValueError(f"{name}: not a valid VTK XML file ({exc})") from None
+    if root is None:
+        raise ValueError(f"{name}: not a valid VTK XML file (no element before <Piece>)")
+    return root
+
+
+def _appended_tag(xml_bytes: bytes, name: str) -> ET.Element:
+    """The ``<AppendedData ...>`` start tag alone, as an element (for its encoding)."""
+    start = xml_bytes.find(b"<AppendedData")
+    tag = xml_bytes[start:xml_bytes.find(b">", start)].rstrip(b"/")
+    try:
+        return ET.fromstring(tag + b"/>")
+    except ET.ParseError as exc:
+        raise ValueError(f"{name}: not a valid VTK XML file ({exc})") from None
 
 
 def _split_appended(data: bytes, name: str):
@@ -383,6 +436,22 @@ def read_vtk_xml(data: bytes, name: str, *,
     if not faces:
         raise vtk.error("no Polys or Strips: the file holds no surface")
     return np.concatenate(vertices), np.concatenate(faces)
+
+
+def read_vtk_xml_space(data: bytes, name: str, *,
+                       max_inflated_bytes: int | None = DEFAULT_MAX_INFLATED_BYTES):
+    """The first value of the ``String`` array named ``SPACE`` in the dataset's
+    ``<FieldData>`` (``<VTKFile><PolyData><FieldData>``, where 3D Slicer writes the
+    coordinate system), or None when there is none (or it is not a ``String`` array, or
+    has no value). The XML up to the first ``<Piece>`` is parsed (the whole of it only
+    when a ``<FieldData>`` comes later); the geometry is not read."""
+    vtk = _File(data, name, max_inflated_bytes, header_only=True)
+    fields = vtk.root.find("PolyData/FieldData")
+    arrays = [] if fields is None else [a for a in fields if a.tag in ("Array", "DataArray")]
+    found = next((a for a in arrays if a.get("Name") == "SPACE"), None)
+    if found is None or found.get("type") != "String" or vtk.count(found, "NumberOfTuples") < 1:
+        return None
+    return vtk.first_string(found, "FieldData 'SPACE'")
 
 
 def _piece_point_data(vtk: _File, piece: ET.Element, number: int) -> dict:

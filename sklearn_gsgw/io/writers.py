@@ -32,12 +32,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._space import check_coordinate_system, space_tag
 from .vtk_write import write_vtk_legacy, write_vtk_xml
 
 if TYPE_CHECKING:
     from .._trimesh import TriMesh
 
-__all__ = ["WRITE_FORMATS", "write_mesh"]
+__all__ = ["SPACE_FORMATS", "WRITE_FORMATS", "write_mesh"]
 
 _POINT_DATA_FORMATS = (".vtk", ".vtp", ".ply")
 _PLY_UNSAFE = re.compile(r"[^A-Za-z0-9_]")
@@ -48,17 +49,25 @@ def _ascii_rows(values: np.ndarray, prefix: str = "") -> str:
     return "".join(prefix + " ".join(map(repr, row)) + "\n" for row in values.tolist())
 
 
-def _write_obj(mesh: TriMesh, point_data, binary: bool, where: str) -> bytes:
-    return ("# written by sklearn-gsgw\n" + _ascii_rows(mesh.vertices, "v ")
+def _signature(space: str | None) -> str:
+    """``written by sklearn-gsgw``, and the coordinate system's tag (3D Slicer's)."""
+    return "written by sklearn-gsgw" + (f" {space_tag(space)}" if space else "")
+
+
+def _write_obj(mesh: TriMesh, point_data, binary: bool, where: str,
+               space: str | None) -> bytes:
+    return (f"# {_signature(space)}\n" + _ascii_rows(mesh.vertices, "v ")
             + _ascii_rows(mesh.faces + 1, "f ")).encode()
 
 
-def _write_off(mesh: TriMesh, point_data, binary: bool, where: str) -> bytes:
+def _write_off(mesh: TriMesh, point_data, binary: bool, where: str,
+               space: str | None) -> bytes:
     header = f"OFF\n{mesh.n_vertices} {mesh.n_faces} 0\n"
     return (header + _ascii_rows(mesh.vertices) + _ascii_rows(mesh.faces, "3 ")).encode()
 
 
-def _write_stl(mesh: TriMesh, point_data, binary: bool, where: str) -> bytes:
+def _write_stl(mesh: TriMesh, point_data, binary: bool, where: str,
+               space: str | None) -> bytes:
     corners = mesh.vertices[mesh.faces]  # (n, 3, 3)
     scale = np.abs(corners).max(axis=(1, 2))[:, None, None]
     unit = corners / np.where(scale > 0, scale, 1.0)  # no overflow in the cross product
@@ -74,9 +83,9 @@ def _write_stl(mesh: TriMesh, point_data, binary: bool, where: str) -> bytes:
         record = np.zeros(mesh.n_faces, dtype=[("normal", "<f4", (3,)),
                                                 ("corners", "<f4", (3, 3)), ("a", "<u2")])
         record["normal"], record["corners"] = normals, corners
-        header = b"binary STL written by sklearn-gsgw".ljust(80, b" ")
+        header = f"binary STL {_signature(space)}".encode().ljust(80, b" ")
         return header + np.uint32(mesh.n_faces).astype("<u4").tobytes() + record.tobytes()
-    lines = ["solid mesh\n"]
+    lines = [f"solid mesh{f' {space_tag(space)}' if space else ''}\n"]
     for normal, triangle in zip(normals.tolist(), corners.tolist(), strict=True):
         lines.append(f"facet normal {' '.join(map(repr, normal))}\nouter loop\n")
         lines.extend(f"vertex {' '.join(map(repr, corner))}\n" for corner in triangle)
@@ -103,11 +112,13 @@ def _ply_columns(point_data, where: str) -> dict:
     return columns
 
 
-def _write_ply(mesh: TriMesh, point_data, binary: bool, where: str) -> bytes:
+def _write_ply(mesh: TriMesh, point_data, binary: bool, where: str,
+               space: str | None) -> bytes:
     columns = {"x": mesh.vertices[:, 0], "y": mesh.vertices[:, 1], "z": mesh.vertices[:, 2],
                **_ply_columns(point_data, where)}
     encoding = "binary_little_endian" if binary else "ascii"
-    header = (f"ply\nformat {encoding} 1.0\ncomment written by sklearn-gsgw\n"
+    tag = f"comment {space_tag(space)}\n" if space else ""
+    header = (f"ply\nformat {encoding} 1.0\ncomment written by sklearn-gsgw\n{tag}"
               f"element vertex {mesh.n_vertices}\n"
               + "".join(f"property double {key}\n" for key in columns)
               + f"element face {mesh.n_faces}\nproperty list uchar int vertex_indices\n"
@@ -131,9 +142,12 @@ _WRITERS = {
     ".off": _write_off,
 }
 WRITE_FORMATS = tuple(_WRITERS)
+#: The formats that hold a coordinate system (3D Slicer's ``SPACE=`` tag).
+SPACE_FORMATS = (".vtk", ".vtp", ".stl", ".ply", ".obj")
 
 
-def write_mesh(mesh: TriMesh, path, *, point_data=None, binary: bool = True) -> Path:
+def write_mesh(mesh: TriMesh, path, *, point_data=None, binary: bool = True,
+               coordinate_system: str | None = None) -> Path:
     """Write ``mesh`` to ``path``, the format chosen by the suffix (see the module).
 
     Parameters
@@ -144,6 +158,9 @@ def write_mesh(mesh: TriMesh, path, *, point_data=None, binary: bool = True) -> 
         Per-vertex arrays of shape (m,) or (m, c), real numbers (written as float64).
     binary : bool, default True
         Binary or ascii encoding, for the formats that have both.
+    coordinate_system : {None, "LPS", "RAS"}, default None
+        The tag ``SPACE=...`` written where 3D Slicer reads it (:mod:`._space`); None
+        writes none. ``.off`` holds none, so a tag is refused for it.
 
     Returns
     -------
@@ -166,7 +183,14 @@ def write_mesh(mesh: TriMesh, path, *, point_data=None, binary: bool = True) -> 
                          f"{', '.join(_POINT_DATA_FORMATS)} or leave point_data out")
     if suffix in (".vtk", ".vtp") and not binary:
         _check_finite_for_ascii_vtk(arrays, where)
-    _write_atomically(path, _WRITERS[suffix](mesh, arrays, bool(binary), where), where)
+    space = check_coordinate_system(coordinate_system, where)
+    if space and suffix not in SPACE_FORMATS:
+        raise ValueError(f"{where}: {suffix} files cannot declare a coordinate system, so "
+                         f"coordinate_system={space!r} would be lost; write "
+                         f"{', '.join(SPACE_FORMATS)} (where 3D Slicer reads it) or leave "
+                         "coordinate_system out")
+    content = _WRITERS[suffix](mesh, arrays, bool(binary), where, space)
+    _write_atomically(path, content, where)
     return path
 
 
