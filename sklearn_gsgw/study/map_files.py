@@ -3,7 +3,9 @@
 Per mapped bone-side ``maps/<side>_<bone>``:
 
 - ``.vtp`` (VTK XML PolyData) and ``.vtk`` (legacy VTK): the mean bone with the point
-  data of :func:`point_data`, for 3D Slicer and ParaView;
+  data of :func:`point_data`, for 3D Slicer and ParaView, declaring the coordinate system
+  of the input files (``BoneSideMap.coordinate_system``: 3D Slicer's ``SPACE=`` tag;
+  none when the inputs declare none);
 - ``.csv``: one row per template vertex (its position, the effect, the statistic, the
   p-values, the significance and the modes' normal displacements);
 - ``_qc.csv``: one row per mesh, the correspondence checks.
@@ -90,7 +92,8 @@ def write_map_files(maps: dict, out, save) -> dict:
         arrays = point_data(m)
         for suffix in (".vtp", ".vtk"):
             written[stem + suffix] = save_mesh(surface, out / (stem + suffix),
-                                               point_data=arrays)
+                                               point_data=arrays,
+                                               coordinate_system=m.coordinate_system)
         save(f"{stem}.csv", text=vertex_table(m).to_csv(index=False))
         save(f"{stem}_qc.csv", text=m.qc.to_csv(index=False))
     return written

@@ -34,6 +34,7 @@ from ..mesh import repair_mesh
 from ..procrustes import similarity_procrustes
 from ..shape_model import ShapeModel
 from ..stats import VertexwiseGroupTest
+from .coordinate_systems import map_coordinate_system
 from .group_tests import ALPHA, bone_side_seed
 from .names import ordered_bones, ordered_sides
 from .spectra import task_mesh
@@ -91,6 +92,10 @@ class BoneSideMap:
     pairs, classes, n_permutations, exact, alpha, correction, statistic_name, covariates
         As in :class:`~sklearn_gsgw.stats.VertexwiseGroupTest` (``statistic_name`` is
         ``"t"`` or ``"F"``), and the covariates of the model.
+    coordinate_system : {"LPS", "RAS"} or None
+        The anatomical coordinate system the files of the meshes declare (3D Slicer's
+        ``SPACE=`` tag, :func:`~.coordinate_systems.map_coordinate_system`), which the map
+        files declare; None when none declares one.
     """
 
     side: str
@@ -119,6 +124,7 @@ class BoneSideMap:
     correction: str
     statistic_name: str
     covariates: tuple
+    coordinate_system: str | None = None
 
     @property
     def n_subjects(self) -> int:
@@ -263,7 +269,8 @@ def map_bone_side(task) -> BoneSideMap:
         pairs=test.pairs_, n_permutations=test.n_permutations_, exact=test.exact_,
         alpha=float(options["alpha"]), correction=CORRECTION,
         statistic_name="t" if len(test.classes_) == 2 else "F",
-        covariates=tuple(options["covariates"]))
+        covariates=tuple(options["covariates"]),
+        coordinate_system=map_coordinate_system([t.item for t in mesh_tasks]))
 
 
 # --------------------------------------------------------------------------- the stage

@@ -35,6 +35,7 @@ from ..spectrum import LBOSpectrum, Spectrum
 from ..stats.design import covariate_encodings
 from .aborts import StudyAbortedError, check_testable
 from .cohort_checks import cohort_flags
+from .coordinate_systems import coordinate_system_notes
 from .features import descriptor_estimator, descriptor_matrices
 from .group_tests import (
     PlannedTest,
@@ -123,8 +124,10 @@ def prepare(table: pd.DataFrame, settings: StudySettings) -> Prepared:
     The notes are the loader's (``table.attrs["notes"]``), the bone names merged
     (:func:`merged_bone_aliases`), the pooling of the sides and :func:`cohort_notes`;
     the grid is dropped, with a note, when it cannot run. Then the mesh files, the
-    testability of the cohort (:func:`check_testable`, before any mesh is read), the
-    ``memory`` folder and the identity of the meshes (:mod:`.identity`) are checked.
+    coordinate systems they declare (:func:`~.coordinate_systems.coordinate_system_notes`:
+    RAS next to LPS is refused for a bone-side that may be mapped), the testability of the
+    cohort (:func:`check_testable`, before any mesh is read), the ``memory`` folder and
+    the identity of the meshes (:mod:`.identity`) are checked.
     """
     notes = list(table.attrs.get("notes", []))
     table, merged = merged_bone_aliases(table)
@@ -139,6 +142,7 @@ def prepare(table: pd.DataFrame, settings: StudySettings) -> Prepared:
             notes.append(f"sensitivity grid skipped: {why}")
             settings = dataclasses.replace(settings, sensitivity=None)
     check_mesh_files(table)
+    notes += coordinate_system_notes(table, settings.maps)
     check_testable(table, settings)
     if isinstance(settings.memory, (str, os.PathLike)):  # else every mesh fails on it
         check_writable_folder(settings.memory, what="the spectrum cache",

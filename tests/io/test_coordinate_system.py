@@ -264,8 +264,9 @@ def test_slicers_rules_for_the_vtp_field(tmp_path):
     assert _one(tmp_path, "first.vtp", two.replace(codes, "76 80 83 0 " + codes)) == "LPS"
     assert _one(tmp_path, "second.vtp", two.replace(codes, codes + " 76 80 83 0")) == "RAS"
     # not a String array, another name, no value, or FieldData of a Piece: none
-    numeric = vtp.replace('<Array type="String"', '<Array type="Int32"')
-    assert _one(tmp_path, "numeric.vtp", numeric.replace(codes, "1")) is None
+    numeric = vtp.replace('<Array type="String"', '<DataArray type="UInt8"').replace(
+        "</Array>", "</DataArray>")
+    assert _one(tmp_path, "numeric.vtp", numeric) is None  # the bytes of "RAS", as numbers
     assert _one(tmp_path, "name.vtp", vtp.replace('Name="SPACE"', 'Name="Space"')) is None
     assert _one(tmp_path, "empty.vtp", vtp.replace('NumberOfTuples="1"',
                                                    'NumberOfTuples="0"')) is None
