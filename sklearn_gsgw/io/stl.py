@@ -44,10 +44,6 @@ _FACET_START = re.compile(rb"\bfacet\b", re.IGNORECASE)
 _NAME_LINE = re.compile(rb"(?:^|(?<=\r))[ \t]*solid\b(?:(?!\bfacet\s+normal\b)[^\r\n])*"
                         rb"|\bendsolid\b[^\r\n]*", re.IGNORECASE | re.MULTILINE)
 
-# the name of each solid of an ascii file: what follows "solid" on its line
-_SOLID_NAME = re.compile(rb"(?:^|(?<=\r))[ \t]*solid\b[ \t]*([^\r\n]*)",
-                         re.IGNORECASE | re.MULTILINE)
-
 
 def _binary_count(data: bytes):
     return int(np.frombuffer(data, "<u4", 1, 80)[0]) if len(data) >= 84 else None
@@ -109,6 +105,21 @@ def _is_binary(data: bytes, text: bytes) -> bool:
     return (n is not None and len(data) == 84 + 50 * n) or not _is_ascii(text)
 
 
+def _solid_names(text: bytes) -> list[bytes]:
+    """The name of each solid of an ascii file: what follows the word ``solid`` (any case,
+    first on its line) up to the end of its line, without the blanks before it."""
+    folded, names = text.lower(), []
+    at = folded.find(b"solid")
+    while at >= 0:
+        start = max(folded.rfind(b"\n", 0, at), folded.rfind(b"\r", 0, at)) + 1
+        after = folded[at + 5:at + 6]
+        if not folded[start:at].strip() and (not after or after.isspace()):
+            ends = [e for e in (folded.find(b"\n", at), folded.find(b"\r", at)) if e >= 0]
+            names.append(text[at + 5:min(ends, default=len(text))].lstrip(b" \t"))
+        at = folded.find(b"solid", at + 5)
+    return names
+
+
 def read_stl_header(data: bytes, name: str) -> str:
     """The header of an STL file, as VTK's reader gives it: the 80-byte header up to its
     first NUL byte (binary, whose size is checked as :func:`read_stl` checks it), or the
@@ -117,7 +128,7 @@ def read_stl_header(data: bytes, name: str) -> str:
     if _is_binary(data, text):
         _check_binary(data, name)
         return data[:80].split(b"\0", 1)[0].decode("latin-1")
-    return "\n".join(m[1].decode("latin-1") for m in _SOLID_NAME.finditer(text))
+    return "\n".join(solid.decode("latin-1") for solid in _solid_names(text))
 
 
 def read_stl(data: bytes, name: str):

@@ -236,9 +236,13 @@ def test_slicers_rules_for_texts(tmp_path):
     # VTK keeps 255 characters of the title
     assert _one(tmp_path, "far.vtk", vtk.replace(title, b"x" * 246 + b" SPACE=RAS")) is None
     assert _one(tmp_path, "near.vtk", vtk.replace(title, b"x" * 245 + b" SPACE=RAS")) == "RAS"
-    # binary STL: the header up to its first NUL
+    # binary STL: the header up to its first NUL; ascii: the names of every solid
     stl = _slicer_stl_binary("RAS")
     assert _one(tmp_path, "nul.stl", b"x\0" + stl[2:]) is None
+    one = _slicer_stl_ascii("RAS").replace(b"3D Slicer output. SPACE=RAS", b"first")
+    two = one + one.replace(b"solid first", b"  SOLID second SPACE=LPS")
+    assert _one(tmp_path, "two.stl", two) == "LPS"
+    assert _one(tmp_path, "word.stl", two.replace(b"SOLID second", b"SOLIDS second")) is None
     # PLY: the first comment that declares one
     ply = _slicer_ply("LPS").replace(b"comment VTK generated PLY File",
                                      b"comment from a scanner\ncomment SPACE=RAS")
