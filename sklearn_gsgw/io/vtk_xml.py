@@ -145,8 +145,9 @@ class _File:
         return np.frombuffer(raw, dtype).astype(dtype.newbyteorder("="))
 
     def first_string(self, element: ET.Element, what: str) -> str:
-        """The first value of a ``String`` array (its bytes up to the first NUL, UTF-8),
-        whose encoded size may be at most :data:`MAX_STRING_BYTES`."""
+        """The first value of a ``String`` array (its bytes up to the first NUL, UTF-8);
+        compressed, the array may inflate to at most :data:`MAX_STRING_BYTES`, ascii only
+        its first :data:`MAX_STRING_BYTES` numbers are read."""
         self.geometry = False
         fmt = element.get("format", "ascii")
         if fmt == "ascii":  # the bytes as numbers, each string ending in a 0
@@ -162,7 +163,8 @@ class _File:
 
     def _encoded(self, element: ET.Element, fmt: str, what: str, nbytes: int | None) -> bytes:
         """The bytes of a ``binary`` or ``appended`` array; ``nbytes`` the size its piece
-        needs (None: the size its header declares, at most :data:`MAX_STRING_BYTES`)."""
+        needs (None: the size its header declares, at most :data:`MAX_STRING_BYTES` when
+        compressed)."""
         if fmt == "binary":
             return self._inline_binary((element.text or "").strip().encode(), what, nbytes)
         if fmt == "appended":
