@@ -327,9 +327,8 @@ def qc_notes(maps: Sequence[BoneSideMap]) -> list[str]:
         if text:
             split.append(f"maps: {m.bone}:{m.side}: the failed correspondence checks fall "
                          f"mostly in one group ({text}): the map may show how the bones "
-                         f"were mapped rather than how they differ (a pose turned in one "
-                         f"group compares half-turned bones with upright ones); see "
-                         f"maps/*_qc.csv, pose_deviation")
+                         f"were mapped rather than how they differ (poses turned or "
+                         f"ambiguous in one group only); see maps/*_qc.csv")
     if not failing:
         return split
     return ["maps: correspondence checks failed (see the correspondence QC table and "
@@ -337,10 +336,11 @@ def qc_notes(maps: Sequence[BoneSideMap]) -> list[str]:
 
 
 def group_split(m: BoneSideMap) -> str:
-    """``"M 5 of 5, F 0 of 5"`` when the share of meshes failing a check differs by at
-    least ``GROUP_SPLIT_RATE`` between two groups and at least ``MIN_GROUP_SPLIT`` fail,
-    else ``""``."""
-    failed = m.qc_failed().any(axis=1).to_numpy()
+    """``"M 5 of 5, F 0 of 5 fail: pose"`` when the share of meshes failing a check
+    differs by at least ``GROUP_SPLIT_RATE`` between two groups and at least
+    ``MIN_GROUP_SPLIT`` fail, else ``""``; the checks that fail are named."""
+    checks = m.qc_failed()
+    failed = checks.any(axis=1).to_numpy()
     groups = np.asarray(m.groups)
     if failed.sum() < MIN_GROUP_SPLIT:
         return ""
@@ -348,8 +348,9 @@ def group_split(m: BoneSideMap) -> str:
     if max(rates.values()) - min(rates.values()) < GROUP_SPLIT_RATE:
         return ""
     ordered = sorted(m.classes, key=lambda g: -rates[g])
-    return ", ".join(f"{g} {int(failed[groups == g].sum())} of {int((groups == g).sum())}"
-                     for g in ordered)
+    counts = ", ".join(f"{g} {int(failed[groups == g].sum())} of {int((groups == g).sum())}"
+                       for g in ordered)
+    return f"{counts} fail: {', '.join(c for c in checks.columns if checks[c].any())}"
 
 
 def maps_record(settings, maps: dict) -> dict:

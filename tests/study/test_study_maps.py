@@ -247,9 +247,8 @@ def test_failed_checks_in_one_group_only_are_reported_as_such():
     split = [n for n in result.notes if "fall mostly in one group" in n]
     assert split == [
         "maps: tpm:R: the failed correspondence checks fall mostly in one group (M 5 of 5, "
-        "F 0 of 5): the map may show how the bones were mapped rather than how they differ "
-        "(a pose turned in one group compares half-turned bones with upright ones); see "
-        "maps/*_qc.csv, pose_deviation"]
+        "F 0 of 5 fail: pose): the map may show how the bones were mapped rather than how "
+        "they differ (poses turned or ambiguous in one group only); see maps/*_qc.csv"]
 
 
 def test_group_split_needs_a_difference_in_the_failure_rates():
@@ -258,7 +257,7 @@ def test_group_split_needs_a_difference_in_the_failure_rates():
                        "coverage": [1.0] * 6, "pose_deviation": [1, 2, 170, 3, 175, 4.0],
                        "relative_scale": [1.0] * 6})
     m = _FailedChecks(qc, np.array(["F", "F", "M", "F", "M", "M"]))
-    assert group_split(m) == "M 2 of 3, F 0 of 3"
+    assert group_split(m) == "M 2 of 3, F 0 of 3 fail: pose"
     qc.loc[1, "pose_deviation"] = 178.0  # one F fails too: rates 2/3 against 1/3
     assert group_split(m) == ""
     qc.loc[[1, 4], "pose_deviation"] = 1.0  # one failure is not a split
