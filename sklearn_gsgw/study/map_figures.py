@@ -1,149 +1,154 @@
 """Figures of the vertex-wise maps: the mean bone coloured by the effect, and the modes.
 
-Drawn with matplotlib alone (``mpl_toolkits.mplot3d``): every triangle is filled with the
-colour of its mean vertex value, shaded by a light from the viewer's upper left so that
-the shape reads, and the bone is seen along its three principal axes (the views of a
-paper's figure). Triangles facing away from the viewer are left out, so the painter's
-algorithm of mplot3d has nothing to get wrong, and the outline of the significant region
-is drawn on the visible side only.
+Drawn with matplotlib alone: the bone in its principal frame (x the longest axis, z the
+shortest) seen along each axis from both ends (:data:`~sklearn_gsgw.study.map_projection.VIEWS`, six flat
+orthographic panels at one scale, so that every part of the surface is seen), each
+triangle in the colour of its mean vertex value, the significant region outlined and its
+share of the surface written under the colour bar (:func:`format_significant_share`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
-from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
+from .map_projection import (
+    VIEWS,
+    _camera,
+    _draw,
+    _extent,
+    _face_normals,
+    _outline,
+    _principal_axes,
+    _vertex_normals,
+    principal_frame,
+)
 from .plotting import _new_figure, _wrapped
 
-__all__ = ["plot_effect_map", "plot_shape_modes", "principal_frame"]
+__all__ = ["VIEWS", "format_significant_share", "plot_effect_map", "plot_effect_maps",
+           "plot_shape_modes", "principal_frame"]
 
-#: (elevation, azimuth, label) of the three views, in the bone's principal frame (x the
-#: longest axis, z the shortest).
-VIEWS = ((90.0, -90.0, "along the short axis"), (0.0, -90.0, "along the middle axis"),
-         (0.0, 0.0, "along the long axis"))
-_LIGHT_OFFSET = np.radians(25.0)
+_WIDTH = 10.6  # inches: the default figure width, colour bar included
 
 
-def _principal_axes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centroid (3,) and principal axes (3, 3, columns: longest first, proper)."""
-    centre = vertices.mean(axis=0)
-    centred = vertices - centre
-    _, axes = np.linalg.eigh(centred.T @ centred)
-    axes = axes[:, ::-1]
-    if np.linalg.det(axes) < 0:
-        axes[:, 2] *= -1.0
-    return centre, axes
+def _grid(n_views: int) -> tuple[int, int]:
+    """Rows and columns of the panels: one row for up to three views, else two."""
+    rows = 1 if n_views <= 3 else 2
+    return rows, -(-n_views // rows)
 
 
-def principal_frame(vertices: np.ndarray) -> np.ndarray:
-    """The vertices centred and turned into their principal axes (x longest, z shortest,
-    a proper rotation), shape (m, 3).
+def _size(n_views: int, extent, titled: bool) -> tuple[float, float]:
+    """A default figure size (inches) for ``n_views`` panels of aspect ``extent``."""
+    rows, columns = _grid(n_views)
+    width = (_WIDTH - 1.4) / columns
+    height = min(width * extent[1] / extent[0], 2.4) + 0.3
+    return _WIDTH, rows * height + (0.5 if titled else 0.1)
+
+
+def _share_parts(area_share: float, n_vertices: int) -> tuple[str, str]:
+    percent = 100.0 * float(area_share)
+    n = int(n_vertices)
+    if n == 0:
+        text = "0 %"
+    elif percent < 1.0:
+        text = "<1 %"
+    elif percent > 99.0 and percent < 100.0:
+        text = ">99 %"
+    else:
+        text = f"{percent:.0f} %"
+    return text, f"{n:,} vert{'ex' if n == 1 else 'ices'}"
+
+
+def format_significant_share(area_share: float, n_vertices: int) -> str:
+    """The share of the surface in the significant region, as a reader should see it:
+    whole percent, ``"<1 %"`` for a region that is not empty but holds less than 1 % of
+    the area (``">99 %"`` for one that misses less than 1 %), and its vertex count.
+
+    Parameters
+    ----------
+    area_share : float
+        The region's share of the surface area, in [0, 1] (each vertex a third of the
+        area of its triangles).
+    n_vertices : int
+        The number of vertices in the region.
+
+    Returns
+    -------
+    str
 
     Examples
     --------
-    An ellipsoid of semi-axes 1, 3 and 2, turned and moved, comes back centred with its
-    longest axis along x and its shortest along z, its shape unchanged:
-
-    >>> import numpy as np
-    >>> from scipy.spatial.transform import Rotation
-    >>> from sklearn_gsgw.datasets import make_icosphere
-    >>> from sklearn_gsgw.study.map_figures import principal_frame
-    >>> ellipsoid = np.asarray(make_icosphere(2).vertices) * [1.0, 3.0, 2.0]
-    >>> turn = Rotation.from_euler("xyz", [30, 50, 70], degrees=True).as_matrix()
-    >>> moved = ellipsoid @ turn.T + [10.0, -5.0, 2.0]
-    >>> frame = principal_frame(moved)
-    >>> frame.shape
-    (162, 3)
-    >>> np.round(np.ptp(frame, axis=0), 6)
-    array([6., 4., 2.])
-    >>> bool(np.allclose(frame.mean(axis=0), 0.0))
-    True
-    >>> distances = [np.linalg.norm(X - X[0], axis=1) for X in (moved, frame)]
-    >>> bool(np.allclose(*distances))
-    True
+    >>> from sklearn_gsgw.study.map_figures import format_significant_share
+    >>> format_significant_share(0.0021, 5)
+    '<1 % (5 vertices)'
+    >>> format_significant_share(0.2437, 250)
+    '24 % (250 vertices)'
+    >>> format_significant_share(0.0, 0)
+    '0 % (0 vertices)'
+    >>> format_significant_share(0.998, 1000)
+    '>99 % (1,000 vertices)'
     """
-    centre, axes = _principal_axes(vertices)
-    return (vertices - centre) @ axes
+    share, n = float(area_share), int(n_vertices)
+    if not 0.0 <= share <= 1.0 or n < 0 or (n == 0 and share > 0.0):
+        raise ValueError(f"area_share must lie in [0, 1], n_vertices be >= 0, and an empty "
+                         f"region hold no area; got {area_share!r} and {n_vertices!r}")
+    percent, count = _share_parts(share, n)
+    return f"{percent} ({count})"
 
 
-def _eye(elevation: float, azimuth: float) -> np.ndarray:
-    e, a = np.radians(elevation), np.radians(azimuth)
-    return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+def _field(V, values, name: str) -> np.ndarray:
+    values = np.asarray(values, dtype=np.float64)
+    if values.shape != (len(V),):
+        raise ValueError(f"{name} must have shape ({len(V)},), got {values.shape}")
+    if not np.isfinite(values).all():
+        raise ValueError(f"{name} has {np.count_nonzero(~np.isfinite(values))} NaN or "
+                         f"infinite values: give a finite value at every vertex")
+    return values
 
 
-def _face_normals(V, F):
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
-    return -n if volume < 0 else n
-
-
-def _outline(V, F, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Segments (k, 2, 3) of the boundary of the vertex set ``inside``: in each triangle
-    with vertices on both sides, the line between the midpoints of its two cut edges; and
-    the triangle of each segment."""
-    flags = inside[F]
-    mixed = np.flatnonzero(flags.any(axis=1) & ~flags.all(axis=1))
-    segments = []
-    for f in mixed:
-        cut = [(F[f, k] + 0, F[f, (k + 1) % 3] + 0) for k in range(3)
-               if flags[f, k] != flags[f, (k + 1) % 3]]
-        segments.append([(V[a] + V[b]) / 2 for a, b in cut])
-    return np.asarray(segments).reshape(-1, 2, 3), mixed
-
-
-def _draw(ax, V, F, values, norm, cmap, view, inside=None):
-    """One view of the surface (V, F) coloured by the vertex ``values``."""
-    elevation, azimuth, label = view
-    ax.computed_zorder = False  # back faces are culled: draw the outline after the surface
-    eye = _eye(elevation, azimuth)
-    normals = _face_normals(V, F)
-    light = _eye(elevation + np.degrees(_LIGHT_OFFSET), azimuth - np.degrees(_LIGHT_OFFSET))
-    visible = normals @ eye > 0
-    shade = 0.35 + 0.65 * np.clip(normals[visible] @ light, 0.0, 1.0)
-    colours = cmap(norm(values[F[visible]].mean(axis=1)))
-    colours[:, :3] *= shade[:, None]
-    ax.add_collection3d(Poly3DCollection(V[F[visible]], facecolors=colours,
-                                         edgecolors=colours, linewidths=0.3))
-    if inside is not None and inside.any() and not inside.all():
-        segments, faces = _outline(V, F, inside)
-        keep = normals[faces] @ eye > 0
-        lift = 0.004 * np.ptp(V, axis=0).max() * eye
-        if keep.any():  # the region may lie on the side turned away from this view
-            ax.add_collection3d(Line3DCollection(segments[keep] + lift, colors="black",
-                                                 linewidths=1.1, zorder=5))
-    radius = np.abs(V).max()
-    for axis in "xyz":
-        getattr(ax, f"set_{axis}lim")(-radius, radius)
-    ax.set_box_aspect((1, 1, 1), zoom=1.35)
-    ax.view_init(elev=elevation, azim=azimuth)
-    ax.set_axis_off()
-    ax.set_title(label, fontsize=9)
+def _colour_range(fields, limit) -> float:
+    """``limit``, or the largest ``|value|`` over ``fields`` (1 when all are 0)."""
+    if limit is None:
+        return max(float(np.abs(f).max()) for f in fields) or 1.0
+    try:
+        value = float(limit)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"limit must be a positive number (the colour range is "
+                         f"[-limit, limit]); got {limit!r}")
+    return value
 
 
 def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
                     units: str = "mm", limit=None, label="effect",
                     views: Sequence = VIEWS, figure: Figure | None = None) -> Figure:
-    """The bone from three views, coloured by a signed vertex field, significance outlined.
+    """The bone from six views, coloured by a signed vertex field, significance outlined.
+
+    The mean bone is put in its principal frame (centred; x the longest axis, z the
+    shortest) and seen along each axis from both ends (:data:`VIEWS`: the first row from
+    +z, +y and +x, the second from -z, -y and -x), so that every triangle faces one of
+    the views within 55 degrees of face-on. Each view is an orthographic projection, all
+    at one scale; a triangle is drawn where it faces the viewer, in the colour of the
+    mean of its vertex values.
 
     Parameters
     ----------
     vertices : ndarray of shape (m, 3)
-        The mean bone (e.g. ``VertexwiseGroupTest.mean_shape_``); drawn in its principal
-        frame.
+        The mean bone (e.g. ``VertexwiseGroupTest.mean_shape_``).
     faces : ndarray of shape (f, 3)
     effect : ndarray of shape (m,)
         The field (e.g. ``effect_``: the group difference of the normal displacement).
     significant : ndarray of bool, shape (m,), optional
         Vertices to outline (``pvalue_corrected_ < alpha``): the black line is the boundary
         of that set, drawn through the midpoints of the edges it cuts; the colour bar
-        says which share of the surface area (barycentric vertex areas) it holds.
+        says which share of the surface area (barycentric vertex areas) it holds and how
+        many vertices (:func:`format_significant_share`).
     title : str, optional
     units : str, default="mm"
         For the colour bar's label.
@@ -152,19 +157,23 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
         ``|effect|`` by default.
     label : str, default="effect"
         The colour bar's quantity.
-    views : sequence of (elevation, azimuth, title)
-    figure : matplotlib.figure.Figure, optional
-        An empty figure to draw in (e.g. ``plt.figure(figsize=(10.6, 3.6),
+    views : sequence of (elevation, azimuth, title) or (elevation, azimuth, roll, title)
+        In degrees, as matplotlib's ``view_init``; one panel each, in one row for up to
+        three views, else in two.
+    figure : matplotlib.figure.Figure or SubFigure, optional
+        An empty figure to draw in (e.g. ``plt.figure(figsize=(10.6, 5.6),
         layout="constrained")``, so that pyplot shows it); by default a new one (Agg,
-        outside pyplot).
+        outside pyplot) sized to the bone.
 
     Returns
     -------
     matplotlib.figure.Figure
-        One 3-D axes per view, then the colour bar's.
+        One axes per view (2-D, in ``views`` order, titled by the view), then the colour
+        bar's.
 
     See Also
     --------
+    plot_effect_maps : Several fields of one bone with one colour range.
     sklearn_gsgw.stats.VertexwiseGroupTest : ``mean_shape_``, ``effect_`` and
         ``significant_``.
     sklearn_gsgw.study.map_view.effect_view_html : The same map, rotatable (plotly).
@@ -182,11 +191,13 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     >>> figure = plot_effect_map(sphere.vertices, sphere.faces, 0.5 * z,
     ...                          significant=z > 0.5, title="a synthetic map")
     >>> len(figure.axes)
-    4
-    >>> [ax.get_title() for ax in figure.axes[:3]]
-    ['along the short axis', 'along the middle axis', 'along the long axis']
+    7
+    >>> [ax.get_title() for ax in figure.axes[:6]]  # doctest: +NORMALIZE_WHITESPACE
+    ['from +z (short axis)', 'from +y (middle axis)', 'from +x (long axis)',
+     'from -z (short axis)', 'from -y (middle axis)', 'from -x (long axis)']
 
-    The colour bar names the quantity and the share of the area outlined:
+    The colour bar names the quantity, and the share of the area and the vertices
+    outlined:
 
     >>> bar = figure.axes[-1]
     >>> bar.get_ylabel()
@@ -195,6 +206,7 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     outlined:
     24 % of
     the surface
+    (39 vertices)
 
     The figure is drawn off-screen (Agg), e.g. into PNG bytes:
 
@@ -203,24 +215,119 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     """
     V = principal_frame(np.asarray(vertices, dtype=np.float64))
     F = np.asarray(faces, dtype=np.int64)
-    values = np.asarray(effect, dtype=np.float64)
-    if values.shape != (len(V),):
-        raise ValueError(f"effect must have shape ({len(V)},), got {values.shape}")
-    limit = float(limit if limit is not None else np.abs(values).max()) or 1.0
+    values = _field(V, effect, "effect")
+    limit = _colour_range([values], limit)
     norm, cmap = Normalize(-limit, limit), colormaps["RdBu_r"]
-    inside = None if significant is None else np.asarray(significant, dtype=bool)
-    figure = figure if figure is not None else _new_figure(3.2 * len(views) + 1.0, 3.6)
-    axes = [figure.add_subplot(1, len(views), k + 1, projection="3d")
-            for k in range(len(views))]
-    for ax, view in zip(axes, views, strict=True):
-        _draw(ax, V, F, values, norm, cmap, view, inside)
-    bar = figure.colorbar(ScalarMappable(norm, cmap), ax=axes, shrink=0.7, pad=0.02)
+    cameras = [_camera(view) for view in views]
+    extent = _extent([V], cameras)
+    if figure is None:
+        figure = _new_figure(*_size(len(cameras), extent, bool(title)))
+    rows, columns = _grid(len(cameras))
+    axes = [figure.add_subplot(rows, columns, k + 1) for k in range(len(cameras))]
+    normals, colours = _face_normals(V, F), cmap(norm(values[F].mean(axis=1)))
+    inside, outline = None, None
+    if significant is not None:
+        inside = np.asarray(significant, dtype=bool)
+        if inside.shape != (len(V),):
+            raise ValueError(f"significant must have shape ({len(V)},), got {inside.shape}")
+        outline = _outline(V, F, inside) if inside.any() and not inside.all() else None
+    for ax, camera in zip(axes, cameras, strict=True):
+        _draw(ax, V, F, colours, normals, camera, extent, outline)
+    bar = figure.colorbar(ScalarMappable(norm, cmap), ax=axes, shrink=0.8, pad=0.02)
     bar.set_label(f"{label} ({units})")
     if inside is not None:
-        share = 100.0 * _area_share(V, F, inside)
-        bar.ax.set_xlabel(f"outlined:\n{share:.0f} % of\nthe surface", fontsize=8)
+        percent, count = _share_parts(_area_share(V, F, inside), inside.sum())
+        bar.ax.set_xlabel(f"outlined:\n{percent} of\nthe surface\n({count})", fontsize=8)
     if title:
         figure.suptitle(_wrapped(title, 90))
+    return figure
+
+
+def plot_effect_maps(vertices, faces, effects, *, significant=None, title=None,
+                     units: str = "mm", limit=None, label="effect",
+                     views: Sequence = VIEWS, figure: Figure | None = None) -> Figure:
+    """Several signed fields of one bone (e.g. the effect of each pair of groups), each
+    drawn as by :func:`plot_effect_map`, all with one colour range.
+
+    The range is ``[-limit, limit]`` with ``limit`` the largest ``|value|`` over all the
+    fields (unless given), so that a colour means the same value in every field's panels;
+    with several fields the figure's title says so.
+
+    Parameters
+    ----------
+    vertices : ndarray of shape (m, 3)
+    faces : ndarray of shape (f, 3)
+    effects : mapping of str to ndarray of shape (m,), or sequence of (str, ndarray) pairs
+        The fields, by name (e.g. ``{"B - A": ..., "C - A": ..., "C - B": ...}``), drawn in
+        this order, one block of views each, titled by its name.
+    significant : ndarray of bool, shape (m,), optional
+        The region outlined in every field's views.
+    title : str, optional
+        The figure's title (a field's name is added below it).
+    units : str, default="mm"
+    limit : float, optional
+        The common colour range; the largest ``|value|`` over the fields by default.
+    label : str, default="effect"
+        A field's colour bar reads ``"<label> <name> (<units>)"``.
+    views : sequence of views
+        As for :func:`plot_effect_map`.
+    figure : matplotlib.figure.Figure, optional
+        An empty figure to draw in; by default a new one (Agg, outside pyplot).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One field: as :func:`plot_effect_map`. Several: one subfigure per field (in
+        ``figure.subfigs``), each with its views and its colour bar, all bars with the
+        same range.
+
+    See Also
+    --------
+    plot_effect_map : One field.
+
+    Examples
+    --------
+    Three fields of different size on a sphere: one colour range, that of the largest:
+
+    >>> import numpy as np
+    >>> from sklearn_gsgw.datasets import make_icosphere
+    >>> from sklearn_gsgw.study.map_figures import plot_effect_maps
+    >>> sphere = make_icosphere(2)
+    >>> x = np.asarray(sphere.vertices)[:, 0]
+    >>> figure = plot_effect_maps(sphere.vertices, sphere.faces,
+    ...                           {"B - A": 0.3 * x, "C - A": 0.6 * x, "C - B": 0.45 * x},
+    ...                           significant=x > 0.8, title="three groups")
+    >>> [[text.get_text() for text in sub.texts] for sub in figure.subfigs]  # the titles
+    [['B - A'], ['C - A'], ['C - B']]
+    >>> [tuple(float(v) for v in sub.axes[-1].get_ylim()) for sub in figure.subfigs]
+    [(-0.6, 0.6), (-0.6, 0.6), (-0.6, 0.6)]
+    >>> print(figure.texts[0].get_text())
+    three groups
+    one colour range for the 3 maps: -0.6 to 0.6 mm (the largest |value|)
+    """
+    named = list(effects.items()) if isinstance(effects, Mapping) else list(effects)
+    if not named:
+        raise ValueError("effects is empty: give at least one (name, field) pair")
+    V = np.asarray(vertices, dtype=np.float64)
+    fields = [(str(name), _field(V, values, f"effects[{name!r}]")) for name, values in named]
+    given = limit is not None
+    limit = _colour_range([values for _, values in fields], limit)
+    common = dict(significant=significant, units=units, limit=limit, views=views)
+    if len(fields) == 1:
+        (name, values), = fields
+        return plot_effect_map(V, faces, values, title="\n".join(filter(None, [title, name])),
+                               label=f"{label} {name}", figure=figure, **common)
+    if figure is None:
+        width, height = _size(len(views), _extent([principal_frame(V)],
+                                                  [_camera(v) for v in views]), True)
+        figure = _new_figure(width, len(fields) * height + 0.5)
+    rule = "given" if given else "the largest |value|"
+    figure.suptitle(_wrapped("\n".join(filter(None, [
+        title, f"one colour range for the {len(fields)} maps: {-limit:.3g} to {limit:.3g} "
+               f"{units} ({rule})"])), 90))
+    for panel, (name, values) in zip(figure.subfigures(len(fields), 1), fields, strict=True):
+        plot_effect_map(V, faces, values, title=name, label=f"{label} {name}", figure=panel,
+                        **common)
     return figure
 
 
@@ -240,14 +347,15 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
     sd : float, default=2.0
     title : str, optional
     units : str, default="mm"
-    view : (elevation, azimuth, title)
+    view : (elevation, azimuth, title) or (elevation, azimuth, roll, title)
+        As in :func:`plot_effect_map`; by default from +z (``VIEWS[0]``).
     figure : matplotlib.figure.Figure, optional
         An empty figure to draw in; by default a new one (Agg, outside pyplot).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Three 3-D axes per mode shown (modes beyond ``n_components_`` are left out), then
+        Three axes per mode shown (modes beyond ``n_components_`` are left out), then
         the colour bar's.
 
     See Also
@@ -281,17 +389,20 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
     centre, rotation = _principal_axes(mean)
     frame = (mean - centre) @ rotation
     normals = _vertex_normals(frame, F)
-    fields = [[np.einsum("ij,ij->i", (s - centre) @ rotation - frame, normals) for s in row]
-              for row in shapes]
+    turned = [[(s - centre) @ rotation for s in row] for row in shapes]
+    fields = [[np.einsum("ij,ij->i", s - frame, normals) for s in row] for row in turned]
     limit = max(float(np.abs(np.asarray(fields)).max()), 1e-12)
     norm, cmap = Normalize(-limit, limit), colormaps["RdBu_r"]
+    camera = _camera(view)
+    extent = _extent([s for row in turned for s in row], [camera])
     figure = figure if figure is not None else _new_figure(9.0, 2.9 * len(modes) + 0.6)
     axes = []
-    for r, (k, row) in enumerate(zip(modes, shapes, strict=True)):
+    for r, k in enumerate(modes):
         ratio = 100.0 * model.explained_variance_ratio_[k]
-        for c, (shape, field) in enumerate(zip(row, fields[r], strict=True)):
-            ax = figure.add_subplot(len(modes), 3, 3 * r + c + 1, projection="3d")
-            _draw(ax, (shape - centre) @ rotation, F, field, norm, cmap, view)
+        for c, (shape, field) in enumerate(zip(turned[r], fields[r], strict=True)):
+            ax = figure.add_subplot(len(modes), 3, 3 * r + c + 1)
+            _draw(ax, shape, F, cmap(norm(field[F].mean(axis=1))), _face_normals(shape, F),
+                  camera, extent)
             step = ("mean" if c == 1 else f"mean {'-+'[c // 2]} {sd:g} SD")
             ax.set_title(f"mode {k + 1} ({ratio:.0f} %): {step}", fontsize=9)
             axes.append(ax)
@@ -309,12 +420,3 @@ def _area_share(V, F, inside) -> float:
     vertex = np.bincount(F.ravel(), weights=np.repeat(areas, 3), minlength=len(V))
     return float(vertex[inside].sum() / vertex.sum())
 
-
-def _vertex_normals(V, F):
-    normals = np.zeros_like(V)
-    face = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    for k in range(3):
-        np.add.at(normals, F[:, k], face)
-    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
-    return -normals if volume < 0 else normals
