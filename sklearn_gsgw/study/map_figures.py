@@ -1,10 +1,12 @@
 """Figures of the vertex-wise maps: the mean bone coloured by the effect, and the modes.
 
 Drawn with matplotlib alone: the bone in its principal frame (x the longest axis, z the
-shortest) seen along each axis from both ends (:data:`~sklearn_gsgw.study.map_projection.VIEWS`, six flat
-orthographic panels at one scale, so that every part of the surface is seen), each
-triangle in the colour of its mean vertex value, the significant region outlined and its
-share of the surface written under the colour bar (:func:`format_significant_share`).
+shortest) seen along each axis from both ends (six flat orthographic panels at one scale,
+:data:`sklearn_gsgw.study.map_projection.VIEWS`, so that every part of the surface is
+seen), each triangle in the colour of its mean vertex value, the significant region
+outlined and its share of the surface written under the colour bar
+(:func:`format_significant_share`). Several maps of one bone (e.g. every pair of groups)
+share one colour range (:func:`plot_effect_maps`).
 """
 
 from __future__ import annotations
@@ -42,12 +44,13 @@ def _grid(n_views: int) -> tuple[int, int]:
     return rows, -(-n_views // rows)
 
 
-def _size(n_views: int, extent, titled: bool) -> tuple[float, float]:
-    """A default figure size (inches) for ``n_views`` panels of aspect ``extent``."""
-    rows, columns = _grid(n_views)
-    width = (_WIDTH - 1.4) / columns
-    height = min(width * extent[1] / extent[0], 2.4) + 0.3
-    return _WIDTH, rows * height + (0.5 if titled else 0.1)
+def _size(rows: int, columns: int, extent, titled: bool,
+          width: float = _WIDTH) -> tuple[float, float]:
+    """A default figure size (inches) for rows x columns panels of aspect ``extent`` (half
+    width, half height) and a colour bar."""
+    panel = (width - 1.4) / columns
+    return width, rows * (min(panel * extent[1] / extent[0], 2.4) + 0.3) + (
+        0.5 if titled else 0.1)
 
 
 def _share_parts(area_share: float, n_vertices: int) -> tuple[str, str]:
@@ -220,9 +223,9 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     norm, cmap = Normalize(-limit, limit), colormaps["RdBu_r"]
     cameras = [_camera(view) for view in views]
     extent = _extent([V], cameras)
-    if figure is None:
-        figure = _new_figure(*_size(len(cameras), extent, bool(title)))
     rows, columns = _grid(len(cameras))
+    if figure is None:
+        figure = _new_figure(*_size(rows, columns, extent, bool(title)))
     axes = [figure.add_subplot(rows, columns, k + 1) for k in range(len(cameras))]
     normals, colours = _face_normals(V, F), cmap(norm(values[F].mean(axis=1)))
     inside, outline = None, None
@@ -318,8 +321,8 @@ def plot_effect_maps(vertices, faces, effects, *, significant=None, title=None,
         return plot_effect_map(V, faces, values, title="\n".join(filter(None, [title, name])),
                                label=f"{label} {name}", figure=figure, **common)
     if figure is None:
-        width, height = _size(len(views), _extent([principal_frame(V)],
-                                                  [_camera(v) for v in views]), True)
+        width, height = _size(*_grid(len(views)), _extent([principal_frame(V)],
+                                                          [_camera(v) for v in views]), True)
         figure = _new_figure(width, len(fields) * height + 0.5)
     rule = "given" if given else "the largest |value|"
     figure.suptitle(_wrapped("\n".join(filter(None, [
@@ -395,7 +398,8 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
     norm, cmap = Normalize(-limit, limit), colormaps["RdBu_r"]
     camera = _camera(view)
     extent = _extent([s for row in turned for s in row], [camera])
-    figure = figure if figure is not None else _new_figure(9.0, 2.9 * len(modes) + 0.6)
+    if figure is None:
+        figure = _new_figure(*_size(len(modes), 3, extent, bool(title), width=9.0))
     axes = []
     for r, k in enumerate(modes):
         ratio = 100.0 * model.explained_variance_ratio_[k]
@@ -406,7 +410,7 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
             step = ("mean" if c == 1 else f"mean {'-+'[c // 2]} {sd:g} SD")
             ax.set_title(f"mode {k + 1} ({ratio:.0f} %): {step}", fontsize=9)
             axes.append(ax)
-    bar = figure.colorbar(ScalarMappable(norm, cmap), ax=axes, shrink=0.6, pad=0.02)
+    bar = figure.colorbar(ScalarMappable(norm, cmap), ax=axes, shrink=0.9, pad=0.02)
     bar.set_label(f"normal displacement from the mean ({units})")
     if title:
         figure.suptitle(_wrapped(title, 90))
