@@ -221,22 +221,23 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     values = _field(V, effect, "effect")
     limit = _colour_range([values], limit)
     norm, cmap = Normalize(-limit, limit), colormaps["RdBu_r"]
+    inside = None if significant is None else np.asarray(significant, dtype=bool)
+    if inside is not None and inside.shape != (len(V),):
+        raise ValueError(f"significant must have shape ({len(V)},), got {inside.shape}")
     cameras = [_camera(view) for view in views]
     extent = _extent([V], cameras)
     rows, columns = _grid(len(cameras))
     if figure is None:
         figure = _new_figure(*_size(rows, columns, extent, bool(title)))
-    axes = [figure.add_subplot(rows, columns, k + 1) for k in range(len(cameras))]
+    # the colour bar in a column of its own: laid out once, not once per panel it spans
+    grid = figure.add_gridspec(rows, columns + 1, width_ratios=[1.0] * columns + [0.05])
+    axes = [figure.add_subplot(grid[k // columns, k % columns]) for k in range(len(cameras))]
     normals, colours = _face_normals(V, F), cmap(norm(values[F].mean(axis=1)))
-    inside, outline = None, None
-    if significant is not None:
-        inside = np.asarray(significant, dtype=bool)
-        if inside.shape != (len(V),):
-            raise ValueError(f"significant must have shape ({len(V)},), got {inside.shape}")
-        outline = _outline(V, F, inside) if inside.any() and not inside.all() else None
+    outline = (_outline(V, F, inside) if inside is not None and inside.any()
+               and not inside.all() else None)
     for ax, camera in zip(axes, cameras, strict=True):
         _draw(ax, V, F, colours, normals, camera, extent, outline)
-    bar = figure.colorbar(ScalarMappable(norm, cmap), ax=axes, shrink=0.8, pad=0.02)
+    bar = figure.colorbar(ScalarMappable(norm, cmap), cax=figure.add_subplot(grid[:, -1]))
     bar.set_label(f"{label} ({units})")
     if inside is not None:
         percent, count = _share_parts(_area_share(V, F, inside), inside.sum())
@@ -400,17 +401,16 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
     extent = _extent([s for row in turned for s in row], [camera])
     if figure is None:
         figure = _new_figure(*_size(len(modes), 3, extent, bool(title), width=9.0))
-    axes = []
+    grid = figure.add_gridspec(len(modes), 4, width_ratios=[1.0, 1.0, 1.0, 0.05])
     for r, k in enumerate(modes):
         ratio = 100.0 * model.explained_variance_ratio_[k]
         for c, (shape, field) in enumerate(zip(turned[r], fields[r], strict=True)):
-            ax = figure.add_subplot(len(modes), 3, 3 * r + c + 1)
+            ax = figure.add_subplot(grid[r, c])
             _draw(ax, shape, F, cmap(norm(field[F].mean(axis=1))), _face_normals(shape, F),
                   camera, extent)
             step = ("mean" if c == 1 else f"mean {'-+'[c // 2]} {sd:g} SD")
             ax.set_title(f"mode {k + 1} ({ratio:.0f} %): {step}", fontsize=9)
-            axes.append(ax)
-    bar = figure.colorbar(ScalarMappable(norm, cmap), ax=axes, shrink=0.9, pad=0.02)
+    bar = figure.colorbar(ScalarMappable(norm, cmap), cax=figure.add_subplot(grid[:, -1]))
     bar.set_label(f"normal displacement from the mean ({units})")
     if title:
         figure.suptitle(_wrapped(title, 90))

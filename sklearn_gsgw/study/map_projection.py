@@ -128,14 +128,16 @@ def _draw(ax, V, F, colours, normals, camera, extent, outline=None):
     shaded = colours[facing]
     shaded[:, :3] *= 0.35 + 0.65 * np.clip(normals[facing] @ light, 0.0, 1.0)[:, None]
     flat = V @ screen.T
+    # inside the axes: the layout need not measure the collections (in_layout=False)
     ax.add_collection(PolyCollection(flat[F[facing]], facecolors=shaded, edgecolors=shaded,
-                                     linewidths=0.3), autolim=False)
+                                     linewidths=0.3, in_layout=False), autolim=False)
     if outline is not None:
         segments, faces = outline
         keep = normals[faces] @ toward > 0  # the region may lie on the far side of this view
         if keep.any():
             ax.add_collection(LineCollection(segments[keep] @ screen.T, colors="black",
-                                             linewidths=1.2, zorder=3, path_effects=_HALO),
+                                             linewidths=1.2, zorder=3, path_effects=_HALO,
+                                             in_layout=False),
                               autolim=False)
     ax.set_xlim(-extent[0], extent[0])
     ax.set_ylim(-extent[1], extent[1])

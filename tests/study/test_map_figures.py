@@ -19,7 +19,7 @@ from sklearn_gsgw.study.map_figures import (
     principal_frame,
 )
 from sklearn_gsgw.study.map_projection import _outline
-from sklearn_gsgw.study.plotting import figure_to_png
+from sklearn_gsgw.study.plotting import _new_figure, figure_to_png
 
 #: The screen axes (right, up) each default view must show, in the principal frame: +x to
 #: the right in the views along the short and the middle axis, z up in those along x.
@@ -213,10 +213,11 @@ def test_bad_arguments_are_refused_with_what_to_give(bone, case):
     V, F, effect = bone
     change, message = BAD_ARGUMENTS[case]
     kwargs = {"effect": effect, "significant": effect > 0.5, **change(effect)}
-    before = effect.copy()
+    before, figure = effect.copy(), _new_figure(4.0, 3.0)
     with pytest.raises(ValueError, match=message):
-        plot_effect_map(V, F, kwargs.pop("effect"), **kwargs)
+        plot_effect_map(V, F, kwargs.pop("effect"), figure=figure, **kwargs)
     np.testing.assert_array_equal(effect, before)
+    assert not figure.axes  # refused before drawing anything in the caller's figure
 
 
 def test_no_maps_at_all_are_refused(bone):
