@@ -2,7 +2,7 @@
 
 Per side a summary table (subjects, template, significant share of the surface, the
 largest effect, the smallest corrected p) and the correspondence QC table (the worst mesh
-of each check); per bone-side the effect figure (the mean bone from three views coloured
+of each check); per bone-side the effect figure (the mean bone from six views coloured
 by the group difference in mm, the significant region outlined) and the shape-model
 figure (modes 1 and 2 at the mean and +-2 SD); in ``report.html`` one interactive 3-D view
 of all the maps (plotly, inlined once; without plotly the static figures stand and the
@@ -26,12 +26,11 @@ from ..correspondence.qc import (
     MIN_COVERAGE,
     SCALE_RANGE,
 )
-from .map_figures import plot_effect_map, plot_shape_modes
+from .map_figures import format_significant_share, plot_effect_maps, plot_shape_modes
 from .map_files import map_stem
 from .map_view import PLOTLY_HINT, effect_views_html, plotly_available
 from .maps import BoneSideMap, group_split
 from .names import bone_label, side_label
-from .plotting import _new_figure
 from .report_tables import Cell, Grid, format_pvalue, html_grid, markdown_grid
 
 __all__ = ["make_map_figures", "map_captions", "maps_html", "maps_markdown", "maps_methods"]
@@ -73,15 +72,19 @@ def _names(m: BoneSideMap) -> tuple[str, str]:
     return f"map_{stem}", f"modes_{stem}"
 
 
+def _share_text(m: BoneSideMap) -> str:
+    return format_significant_share(_significant_share(m), int(m.significant.sum()))
+
+
+def _shared_range_text(m: BoneSideMap) -> str:
+    return ("" if m.pairs is None else
+            " One colour range for all the pairs (the largest |effect| over them).")
+
+
 def _effect_figure(m: BoneSideMap):
-    contrasts = _contrasts(m)
-    figure = _new_figure(10.6, 3.7 * len(contrasts))
-    panels = [figure] if len(contrasts) == 1 else figure.subfigures(len(contrasts), 1)
-    for panel, (label, effect) in zip(np.atleast_1d(panels), contrasts, strict=True):
-        plot_effect_map(m.vertices, m.faces, effect, significant=m.significant,
-                        label=f"normal displacement {label}", figure=panel,
-                        title=f"{_where(m)}: {label} (n = {m.n_subjects}; {_sizes(m)})")
-    return figure
+    return plot_effect_maps(m.vertices, m.faces, _contrasts(m), significant=m.significant,
+                            label="normal displacement",
+                            title=f"{_where(m)} (n = {m.n_subjects}; {_sizes(m)})")
 
 
 def make_map_figures(result) -> dict:
@@ -105,12 +108,12 @@ def map_captions(result) -> dict:
         covariates = (f", adjusted for {', '.join(m.covariates)}" if m.covariates else "")
         captions[effect_name] = (
             f"Where the groups differ, {_where(m).lower()}: the Procrustes mean bone "
-            f"(template: {m.template}) seen along its three principal axes, coloured by "
-            f"the difference of the group means of the normal displacement "
+            f"(template: {m.template}) seen along each principal axis from both ends, "
+            f"coloured by the difference of the group means of the normal displacement "
             f"({'; '.join(label for label, _ in _contrasts(m))}{covariates}; mm; red: "
             f"the second group's surface lies further out). The black line outlines the "
             f"vertices whose corrected p is below {m.alpha:g} ({_test_text(m)}): "
-            f"{100 * _significant_share(m):.0f} % of the surface. n = {m.n_subjects} "
+            f"{_share_text(m)} of the surface.{_shared_range_text(m)} n = {m.n_subjects} "
             f"({_sizes(m)}).")
         ratios = ", ".join(f"mode {k + 1} {100 * r:.0f} %"
                            for k, r in enumerate(m.mode_variance_ratio[:2]))
@@ -133,7 +136,7 @@ def _summary_grid(maps: list, side: str) -> Grid:
         peak = int(np.argmax(np.abs(effect)))
         index.append(bone_label(m.bone))
         rows.append([Cell(f"{m.n_subjects} ({_sizes(m)})"), Cell(f"{m.n_vertices:,}"),
-                     Cell(f"{100 * _significant_share(m):.0f} %"),
+                     Cell(_share_text(m)),
                      Cell(f"{effect[peak]:+.3g} ({label})"),
                      Cell(format_pvalue(float(m.pvalue_corrected.min())),
                           significant=bool(m.significant.any()))])
