@@ -29,7 +29,8 @@ from .parser import PROG
 
 
 def run_and_report(table, args, **study_options) -> int:
-    check_report_folder(args.out, overwrite=args.overwrite, writable=True)  # before the run
+    check_report_folder(args.out, overwrite=args.overwrite, writable=True,  # before the run
+                        overwrite_hint=f"{PROG} {args.command} --overwrite")
     verbose = 0 if args.quiet else 1
     unmatched = unmatched_line(table, getattr(args, "data", None), getattr(args, "pattern", None))
     if unmatched and args.quiet:

@@ -57,6 +57,8 @@ __all__ = ["ReportFiles", "check_report_folder", "format_pvalue", "make_figures"
 SIDE_FILES = {"R": "right", "L": "left", "pooled": "pooled"}
 #: Files whose presence means that a folder already holds a report.
 REPORT_MARKERS = ("report.html", "report.md", "results.csv")
+#: How a report is replaced from Python (the hint of a refused folder).
+PYTHON_OVERWRITE = "write_report(..., overwrite=True)"
 # every file name write_report may write (stale ones are removed on overwrite)
 _REPORT_FILES = re.compile(r"(report\.(md|html)|(results|skipped|pairwise|sensitivity|meshes|"
                            r"not_tested)\.csv|"
@@ -118,7 +120,7 @@ def _write_error(exc: OSError, path: Path, out: Path) -> OSError:
     incomplete: without it a full disk read only '[Errno 28] No space left on device'."""
     return os_error(exc, f"{path}: could not be written; the report in {out} is incomplete "
                          "(no report.html): free space or choose another folder, then write "
-                         "it again (overwrite=True, gsgw --overwrite)")
+                         f"it again ({PYTHON_OVERWRITE}, or gsgw study/demo --overwrite)")
 
 
 def _stale_files(out: Path, written: dict) -> list[Path]:
@@ -129,14 +131,22 @@ def _stale_files(out: Path, written: dict) -> list[Path]:
             and path.relative_to(out).as_posix() not in written]
 
 
-def check_report_folder(out_dir, *, overwrite: bool = False, writable: bool = False) -> Path:
+def check_report_folder(out_dir, *, overwrite: bool = False, writable: bool = False,
+                        overwrite_hint: str = PYTHON_OVERWRITE) -> Path:
     """``out_dir`` as a Path if a report may be written there, else a ValueError.
+
+    A folder with ``results.csv`` or ``report.md`` but no ``report.html`` holds an
+    incomplete report (a run interrupted while writing it, since ``report.html`` is
+    written last); it is refused like a complete one, and the message says so.
 
     Parameters
     ----------
     out_dir : str or path
     overwrite : bool, default=False
         Whether a report already in the folder may be replaced.
+    overwrite_hint : str, default="write_report(..., overwrite=True)"
+        How the caller replaces a report, named in the message of a refused folder
+        (the command line passes e.g. ``"gsgw study --overwrite"``).
     writable : bool, default=False
         Also check that the folder can be created and a file written in it (a probe
         file, removed at once; folders created for the check are removed again), so
@@ -161,8 +171,11 @@ def check_report_folder(out_dir, *, overwrite: bool = False, writable: bool = Fa
         raise ValueError(f"{out}: is not a folder")
     existing = _existing_report(out) if out.exists() else []
     if existing and not overwrite:
-        raise ValueError(f"{out}: already holds a report ({', '.join(existing)}); choose "
-                         "another folder or pass overwrite=True (gsgw --overwrite)")
+        what = (f"already holds a report ({', '.join(existing)})" if "report.html" in existing
+                else f"holds an incomplete report ({', '.join(existing)}, no report.html: "
+                     "its run was interrupted)")
+        raise ValueError(f"{out}: {what}; choose another folder or replace it with "
+                         f"{overwrite_hint}")
     if writable:
         check_writable_folder(out, what="the report", hint="choose another output folder")
     return out
@@ -237,7 +250,7 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
     True
     >>> print(refused.split(": ", 1)[1])  # after the folder's name
     already holds a report (report.html, report.md, results.csv); choose another folder
-    or pass overwrite=True (gsgw --overwrite)
+    or replace it with write_report(..., overwrite=True)
     """
     started = time.perf_counter()
     out = check_report_folder(out_dir, overwrite=overwrite)

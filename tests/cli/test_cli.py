@@ -97,6 +97,19 @@ def test_data_errors_exit_1_with_one_clear_message(tmp_path, capsys):
     assert code == 1 and "metadata" in err.lower() and err.count("\n") == 1
 
 
+def test_a_folder_with_an_interrupted_report_is_refused_naming_the_commands_flag(tmp_path,
+                                                                                capsys):
+    out = tmp_path / "r8"
+    out.mkdir()
+    (out / "results.csv").write_text("side,bone\n")  # what a run stopped while writing leaves
+    code, _, err = run(["demo", "--quick", "--out", out, "--quiet"], capsys)
+    assert code == 1
+    assert err == (f"gsgw: error: {out}: holds an incomplete report (results.csv, no "
+                   "report.html: its run was interrupted); choose another folder or replace "
+                   "it with gsgw demo --overwrite\n")
+    assert [p.name for p in out.iterdir()] == ["results.csv"]
+
+
 def test_unknown_group_column_and_failed_solves_exit_1(tmp_path, capsys, monkeypatch):
     table = make_carpal_cohort(n_female=2, n_male=2, n_vertices=102, bones=["lun"])
     metadata = write_database(tmp_path / "db", table)

@@ -96,6 +96,14 @@ def test_an_interrupted_write_leaves_no_complete_looking_report(result, tmp_path
         write_report(result, out, figures=False, overwrite=True)
     assert not (out / "report.html").exists()  # the old one is gone, no new one yet
     assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    # a rerun is refused (the files are the user's), saying that the report is incomplete
+    monkeypatch.undo()
+    with pytest.raises(ValueError, match=r"out: holds an incomplete report \(report.md, "
+                                         r"results.csv, no report.html: its run was "
+                                         r"interrupted\); choose another folder or replace "
+                                         r"it with write_report\(\.\.\., overwrite=True\)$"):
+        write_report(result, out, figures=False)
+    assert (out / "results.csv").is_file()
 
     def broken_write(self, data):  # a disk that fills up during the write
         with open(self, "wb") as handle:
@@ -121,9 +129,17 @@ def test_cli_refuses_an_existing_report_before_running(table, tmp_path, capsys, 
 
     monkeypatch.setattr(study_module, "run_study", None)  # would fail if it were reached
     assert main(argv) == 1
-    assert "already holds a report" in capsys.readouterr().err
+    assert capsys.readouterr().err.endswith(
+        "already holds a report (report.html, report.md, results.csv); choose another folder "
+        "or replace it with gsgw study --overwrite\n")
+    (out / "report.html").unlink()  # as a run interrupted while writing the report leaves it
+    assert main(argv) == 1
+    assert capsys.readouterr().err.endswith(
+        "holds an incomplete report (report.md, results.csv, no report.html: its run was "
+        "interrupted); choose another folder or replace it with gsgw study --overwrite\n")
     monkeypatch.undo()
     assert main([*argv, "--overwrite"]) == 0
+    assert (out / "report.html").is_file()
 
 
 def test_two_eigenvalues_run_without_a_grid(tmp_path, capsys):
