@@ -120,9 +120,9 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
     parser.add_argument("--seed", type=int, default=0, metavar="N",
                         help="random seed of the permutation tests (default: 0)")
     parser.add_argument("--sensitivity", type=_bone_side, default="auto", metavar="BONE:SIDE",
-                        help="bone-side of the parameter-sensitivity grid, e.g. ham:R, or "
-                             "none (default: auto, the right hamate when testable, as in "
-                             "the paper, else the first testable bone-side)")
+                        help="bone-side of the parameter-sensitivity grid, e.g. ham:R or "
+                             "hamate:right, or none (default: auto, the right hamate when "
+                             "testable, as in the paper, else the first testable bone-side)")
     parser.add_argument("--maps", type=_maps, nargs="?", const="significant", default=None,
                         metavar="WHICH",
                         help="also map where the groups differ on each bone (dense "
@@ -130,7 +130,7 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
                              "<bone>.vtp/.vtk/.csv, figures and a 3-D view; WHICH is "
                              "significant (the default: the bone-sides whose group test "
                              "rejects after correction), all, or BONE:SIDE pairs such as "
-                             "cap:R,lun:L")
+                             "cap:R,lunate:left (a bone by code or name, as in --bones)")
     parser.add_argument("--no-figures", action="store_true",
                         help="write tables only, without the PNG figures")
     parser.add_argument("--quiet", action="store_true",

@@ -35,7 +35,7 @@ from ..procrustes import similarity_procrustes
 from ..shape_model import ShapeModel
 from ..stats import VertexwiseGroupTest
 from .group_tests import ALPHA, bone_side_seed
-from .names import ordered_bones, ordered_sides
+from .names import bone_sides_as_written, ordered_bones, ordered_sides
 from .spectra import task_mesh
 
 __all__ = ["MAP_CHOICES", "N_MODES", "BoneSideMap", "check_map_choice", "check_maps",
@@ -173,7 +173,8 @@ def check_map_choice(table: pd.DataFrame, maps) -> None:
     if not isinstance(maps, tuple):
         return
     present = set(zip(table["side"].astype(str), table["bone"].astype(str), strict=True))
-    missing = [f"{bone}:{side}" for side, bone in maps if (side, bone) not in present]
+    written = bone_sides_as_written(maps, sorted(present))
+    missing = [f"{bone}:{side}" for side, bone in written if (side, bone) not in present]
     if missing:
         have = ", ".join(f"{b}:{s}" for s, b in sorted(present))
         raise ValueError(f"maps: bone-side(s) {', '.join(missing)} not in the table (BONE:SIDE "
@@ -185,7 +186,7 @@ def _chosen(tested, settings, notes: list) -> list:
     first = settings.descriptors[0]
     plans = {(p.side, p.bone): p for p in tested.plan if p.descriptor == first}
     if isinstance(settings.maps, tuple):
-        wanted = list(settings.maps)
+        wanted = list(bone_sides_as_written(settings.maps, plans))
     else:
         results = tested.results[tested.results["descriptor"] == first]
         if settings.maps == "significant":

@@ -9,9 +9,10 @@ right wrist, the left wrist, then any other code alphabetically.
 from __future__ import annotations
 
 from ..datasets import ALL_BONES, CARPAL_BONES
+from ..datasets._names import bone_key, normalize_side
 
 __all__ = ["BONE_NAMES", "DEFAULT_DESCRIPTORS", "DESCRIPTORS", "SIDE_NAMES", "bone_label",
-           "ordered_bones", "ordered_sides", "side_label"]
+           "bone_sides_as_written", "ordered_bones", "ordered_sides", "side_label"]
 
 #: Bone codes of the wrist database, in the order of the paper's tables, with table labels.
 BONE_NAMES = {code: name.capitalize() for code, name in ALL_BONES.items()}
@@ -68,3 +69,24 @@ def ordered_sides(values) -> list:
     order = list(SIDE_NAMES)
     return sorted(dict.fromkeys(values),
                   key=lambda s: (order.index(s), "") if s in order else (len(order), str(s)))
+
+
+def bone_sides_as_written(pairs, present) -> tuple[tuple[str, str], ...]:
+    """The user's (side, bone) ``pairs`` as the ``present`` (side, bone) pairs of a table
+    write them, in order and without repeats.
+
+    A pair is matched as :func:`~sklearn_gsgw.datasets.select_meshes` matches a selection:
+    the side by the words left/right or the letters (any case), the bone by its code or
+    its anatomical name (``("right", "cap")`` is the table's ``("R", "capitate")``), any
+    case; the pair's own spelling of the bone wins where several match. A pair that
+    matches none is kept as given (the caller says that the table does not hold it).
+    """
+    present = list(dict.fromkeys((str(side), str(bone)) for side, bone in present))
+    written = []
+    for side, bone in pairs:
+        given = (str(side), str(bone))
+        key = (normalize_side(given[0]), bone_key(given[1]))
+        matches = [p for p in present if (normalize_side(p[0]), bone_key(p[1])) == key]
+        closest = [p for p in matches if p[1] == given[1]] + matches
+        written.append(given if given in present or not closest else closest[0])
+    return tuple(dict.fromkeys(written))

@@ -14,7 +14,7 @@ from ..descriptors import GSGWTransformer
 from ..stats import GroupShapeTest, WholeDataSplit, make_group_test_scorer
 from ..stats.rank_capped_pca import RankCappedPCA
 from .group_tests import n_components_cap
-from .names import bone_label, ordered_bones, ordered_sides, side_label
+from .names import bone_label, bone_sides_as_written, ordered_bones, ordered_sides, side_label
 
 __all__ = ["DEFAULT_SENSITIVITY_N_EIGS", "DEFAULT_SENSITIVITY_RESOLUTIONS", "PAPERS_BONE_SIDE",
            "choose_sensitivity", "default_sensitivity_n_eigs", "grid_cap_notes",
@@ -175,19 +175,27 @@ def grid_groups_problem(meta: pd.DataFrame, side, bone, group_column) -> str:
 
 
 def choose_sensitivity(table: pd.DataFrame, settings):
-    """``settings`` with ``sensitivity="auto"`` replaced by a bone-side of ``table``.
+    """``settings`` with ``sensitivity="auto"`` replaced by a bone-side of ``table``, and a
+    given bone-side written as the table writes it.
 
     "auto" is the paper's right hamate (:data:`PAPERS_BONE_SIDE`; the pooled hamate when
     the sides are pooled) when its groups can be tested, else the first bone-side whose
     groups can (sides R, L, then others; the known carpals first, then alphabetically),
-    else no grid, with a note.
+    else no grid, with a note. A given (side, bone) is matched by
+    :func:`~.names.bone_sides_as_written` (``("right", "cap")`` selects the table's
+    ``("R", "capitate")``); one the table does not hold is kept, and the grid is skipped
+    later with a note naming the bone-sides present.
 
     Returns
     -------
     settings : StudySettings
     notes : list of str
     """
-    if not (isinstance(settings.sensitivity, str) and settings.sensitivity == "auto"):
+    if isinstance(settings.sensitivity, tuple):
+        present = zip(table["side"], table["bone"], strict=True)
+        (pair,) = bone_sides_as_written([settings.sensitivity], present)
+        return dataclasses.replace(settings, sensitivity=pair), []
+    if settings.sensitivity != "auto":
         return settings, []
     group = settings.group_column
     candidates = [PAPERS_BONE_SIDE, ("pooled", PAPERS_BONE_SIDE[1])] + [

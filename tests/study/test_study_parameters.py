@@ -4,6 +4,7 @@ without touching the process-wide warnings filters."""
 
 from __future__ import annotations
 
+import json
 import re
 import warnings
 
@@ -13,13 +14,17 @@ import pytest
 
 import sklearn_gsgw.spectrum.job as spectrum_job
 from sklearn_gsgw._params import InvalidParameterError
-from sklearn_gsgw.datasets import make_carpal_cohort
+from sklearn_gsgw.cli import main
+from sklearn_gsgw.cli.parser import SLICER_PATTERN
+from sklearn_gsgw.datasets import load_mesh_folder, make_carpal_cohort
 from sklearn_gsgw.descriptors import GSGWTransformer, MixedResolutionWarning
+from sklearn_gsgw.io import save_mesh
 from sklearn_gsgw.spectrum import LBOSpectrum
 from sklearn_gsgw.study import features as features_module
 from sklearn_gsgw.study import run_study, sensitivity_grid
 from sklearn_gsgw.study import sensitivity as sensitivity_module
 from sklearn_gsgw.study.features import descriptor_matrices
+from sklearn_gsgw.study.names import bone_sides_as_written
 from tests.helpers.study_settings import GPS_STUDY
 
 
@@ -142,3 +147,58 @@ def test_run_study_refuses_an_unusable_cache_before_any_mesh(tmp_path):
     with pytest.raises(OSError, match=re.escape(f"{not_a_folder}: cannot write the spectrum "
                                                 "cache there") + ".*pass another memory= folder"):
         run_study(table, memory=not_a_folder, on_error="skip", sensitivity=None)
+
+
+# ------------------------------------------------- bone-side selections, as --bones reads them
+
+
+def test_bone_sides_are_read_by_code_or_name_and_side_word():
+    present = [("R", "capitate"), ("L", "lun"), ("R", "Tibia"), ("R", "cap")]
+    assert bone_sides_as_written(
+        [("right", "cap"), ("left", "Lunate"), ("R", "tibia"), ("X", "cap"), ("r", "hamate")],
+        present) == (("R", "cap"), ("L", "lun"), ("R", "Tibia"), ("X", "cap"), ("r", "hamate"))
+    # the exact spelling wins; "capitate" when only it is present
+    assert bone_sides_as_written([("R", "cap")], present[:1]) == (("R", "capitate"),)
+
+
+@pytest.fixture(scope="module")
+def slicer_folder(tmp_path_factory):
+    """3 + 3 subjects' right capitates and lunates as 3D Slicer names them
+    (S90001_R_Capitate_Mesh.vtk: the bone "capitate"), and their metadata CSV."""
+    folder = tmp_path_factory.mktemp("slicer")
+    cohort = make_carpal_cohort(3, 3, n_vertices=302, bones=["cap", "lun"], random_state=1)
+    cohort = cohort[cohort["side"] == "R"]
+    names = {"cap": "Capitate", "lun": "Lunate"}
+    for row in cohort.itertuples(index=False):
+        save_mesh(row.mesh, folder / f"S{row.subject}_R_{names[row.bone]}_Mesh.vtk")
+    metadata = cohort.drop_duplicates("subject")[["subject", "sex"]]
+    metadata.assign(subject="S" + metadata["subject"]).to_csv(folder / "subjects.csv",
+                                                              index=False)
+    return folder
+
+
+def test_maps_and_sensitivity_take_a_bone_code_and_side_words_like_bones(slicer_folder,
+                                                                         tmp_path, capsys):
+    """--bones cap selected the Capitate files, but --maps cap:R failed ("bone-side(s)
+    cap:R not in the table") and --sensitivity cap:R was skipped with a note."""
+    table = load_mesh_folder(slicer_folder, SLICER_PATTERN,
+                             metadata=slicer_folder / "subjects.csv")
+    assert set(table["bone"]) == {"capitate", "lunate"}
+    study = dict(descriptors=("gps",), n_eigs=8, n_components=2, n_permutations=9,
+                 sensitivity_resolutions=(3,), sensitivity_n_eigs=(6, 8), n_jobs=1)
+    result = run_study(table, maps="cap:right, lun:R", sensitivity=("right", "cap"), **study)
+    assert list(result.maps) == [("R", "capitate"), ("R", "lunate")]
+    assert result.parameters["sensitivity"] == ["R", "capitate"]
+    assert result.sensitivity is not None
+    assert not [note for note in result.notes if "sensitivity grid skipped" in note]
+    out = tmp_path / "cli"
+    argv = ["study", slicer_folder, "--pattern", SLICER_PATTERN, "--metadata",
+            slicer_folder / "subjects.csv", "--bones", "cap", "--maps", "cap:R",
+            "--sensitivity", "capitate:right", "--descriptors", "gps", "--n-eigs", "8",
+            "--n-components", "2", "--n-permutations", "9", "--n-jobs", "1", "--no-figures",
+            "--quiet", "--out", out]
+    assert main([str(a) for a in argv]) == 0, capsys.readouterr().err
+    parameters = json.loads((out / "parameters.json").read_text())
+    assert parameters["sensitivity"] == ["R", "capitate"]
+    assert parameters["maps"]["bone_sides"] == ["capitate:R"]
+    assert (out / "maps" / "right_capitate.vtk").is_file()
