@@ -7,7 +7,7 @@ size, statistic, F and its degrees of freedom, the dispersion test). The marks:
 
 - **bold**: the smaller p of the two compared descriptors (:func:`compared_descriptors`)
   for a bone and test, only where it is at most :data:`ALPHA`, strictly smaller than the
-  other's, and neither column is flagged for units or resolution;
+  other's, and neither of the two cells carries a tag;
 - ``†`` (green in HTML): at most :data:`ALPHA` after Holm's correction across the tested
   bones of the side (per descriptor and test);
 - tags, explained below the table: ``[u]`` units, ``[r]`` resolution, ``[d]`` dispersions
@@ -89,7 +89,7 @@ def _winners(rows: dict, column: str, compared) -> set:
         return set()
     pair = [rows[key] for key in compared]
     values = [getattr(row, column) for row in pair]
-    if not all(np.isfinite(values)) or any(r.units_flag or r.resolution_flag for r in pair):
+    if not all(np.isfinite(values)) or any(_tags(r, column=column) for r in pair):
         return set()
     best = min(values)
     if best > ALPHA or values.count(best) > 1:
@@ -183,7 +183,7 @@ def _group_legend(result: StudyResult, grid_rows, compared) -> list[str]:
     if compared:
         lines.append(f"Bold: the smaller p of {_label(compared[0])} and {_label(compared[1])} "
                      f"for a bone and test, where it is at most {ALPHA}, strictly smaller and "
-                     "neither column is flagged.")
+                     "neither of the two carries a tag ([u], [r], [d], [df]).")
     lines.append(f"{SIGNIFICANT} (green): p <= {ALPHA} after Holm's correction across the "
                  "tested bones of this side (per descriptor and test).")
     used = {tag for row in grid_rows for cell in row for tag in cell.tags}

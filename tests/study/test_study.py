@@ -480,14 +480,15 @@ def test_group_score_figure_shows_each_tested_bone_side_by_group(small_result):
 
 
 def _with_pvalues(result, bone, side, values, **flags):
-    """``result`` with the MANOVA p of GSGW and GPS of one bone-side set to ``values``."""
+    """``result`` with the MANOVA p of GSGW and GPS of one bone-side set to ``values``,
+    their cells untagged but for ``flags`` (columns of ``results`` by descriptor)."""
     from dataclasses import replace
 
     results = result.results.copy()
     for descriptor, p in zip(("gsgw", "gps"), values, strict=True):
         at = ((results["side"] == side) & (results["bone"] == bone)
               & (results["descriptor"] == descriptor))
-        results.loc[at, "manova_p"] = p
+        results.loc[at, ["manova_p", "few_df", "dispersion_note"]] = [p, False, ""]
         for column, value in flags.get(descriptor, {}).items():
             results.loc[at, column] = value
     return replace(result, results=results)
@@ -502,6 +503,11 @@ def _with_pvalues(result, bone, side, values, **flags):
     ((0.01, 0.2), {"gsgw": {"units_flag": True}}, None),   # a flagged column is not compared
     ((0.2, 0.01), {"gsgw": {"units_flag": True}}, None),
     ((0.01, 0.2), {"gps": {"resolution_flag": True}}, None),
+    # a tagged cell is not compared either: the F of 3 vs 3 with one residual df ([df]),
+    # unequal dispersions of unbalanced groups ([d])
+    ((0.2, 0.00633), {"gps": {"few_df": True}}, None),
+    ((0.00633, 0.2), {"gps": {"few_df": True}}, None),
+    ((0.01, 0.2), {"gsgw": {"dispersion_note": "the group dispersions differ"}}, None),
 ])
 def test_bold_marks_only_a_p_at_most_alpha_that_beats_the_other_unflagged(
         small_result, values, flags, bold):
@@ -515,6 +521,8 @@ def test_bold_marks_only_a_p_at_most_alpha_that_beats_the_other_unflagged(
     assert {key for key, cell in cells.items() if cell.bold} == ({bold} if bold else set())
     for key, cell in cells.items():
         assert ("u" in cell.tags) == bool(flags.get(key, {}).get("units_flag"))
+    # the Markdown and HTML pages render these cells: never bold and tagged in one
+    assert not [cell for row in grid.rows for cell in row if cell.bold and cell.tags]
 
 
 def test_figures_are_drawn_without_pyplot(small_result):
