@@ -17,6 +17,7 @@ import time
 from .. import study
 from ..study.aborts import StudyAbortedError
 from ..study.console import (
+    maps_line,
     repaired_lines,
     say,
     skipped_lines,
@@ -106,6 +107,7 @@ def _print_summary(result, files) -> None:
         say(shown.to_string())
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in files.timings.items())
     say(f"\ntimings: {timing}")
-    if result.maps:
-        say(f"maps: {len(result.maps)} bone-side(s) in {files['report.html'].parent / 'maps'}")
+    line = maps_line(result, files["report.html"].parent / "maps")
+    if line:
+        say(line)
     say(f"report: {files['report.html']}")

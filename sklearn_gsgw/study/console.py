@@ -9,7 +9,8 @@ stopped.
 - :func:`silence_stdout`: after a broken pipe (``gsgw describe m.vtk | head -1``), point
   stdout at the null device so that the interpreter's final flush stays quiet (the
   recipe of the Python documentation's note on SIGPIPE);
-- :func:`skipped_lines`, :func:`unmatched_line`, :func:`repaired_lines`: the summaries;
+- :func:`skipped_lines`, :func:`unmatched_line`, :func:`repaired_lines`,
+  :func:`maps_line`: the summaries;
 - :func:`described_check`: the mesh check of ``gsgw describe``, its hints in its options;
 - :func:`write_abort_files`: ``skipped.csv``, ``meshes.csv`` and ``not_tested.csv`` of a
   :class:`~sklearn_gsgw.study.StudyAbortedError`, next to where the report would have been.
@@ -27,9 +28,11 @@ from pathlib import Path
 from .._filesystem import printable, text_bytes
 from .._messages import listing
 from ..mesh import check_mesh
+from .names import DESCRIPTORS
 
-__all__ = ["Terminated", "described_check", "repaired_lines", "say", "sigterm_raises",
-           "silence_stdout", "skipped_lines", "unmatched_line", "write_abort_files"]
+__all__ = ["Terminated", "described_check", "maps_line", "repaired_lines", "say",
+           "sigterm_raises", "silence_stdout", "skipped_lines", "unmatched_line",
+           "write_abort_files"]
 
 #: Items a summary line names before "and k more".
 SHOWN = 3
@@ -101,6 +104,33 @@ def repaired_lines(prog: str, meshes, where) -> list[str]:
     if len(repaired) > SHOWN:
         lines.append(f"  ... and {len(repaired) - SHOWN} more")
     return lines
+
+
+def maps_line(result, folder) -> str:
+    """What ``--maps`` made: ``"maps: 4 bone-side(s) in r12/maps, 3 with a significant
+    region (...)"``, or why none was mapped, and the bone-sides asked for but not mapped
+    (their reasons are in the notes); ``""`` for a study without maps."""
+    record = result.parameters.get("maps")
+    if record is None:
+        return ""
+    alpha = record["alpha"]
+    if result.maps:
+        regions = sum(bool(m.significant.any()) for m in result.maps.values())
+        line = (f"maps: {len(result.maps)} bone-side(s) in {folder}, {regions} with a "
+                f"significant region (vertices with corrected p < {alpha})")
+    elif record["choice"] == "significant":
+        first = result.parameters["descriptors"][0]
+        line = (f"maps: none (no bone-side's {DESCRIPTORS.get(first, first)} group test "
+                f"rejects at {alpha} after the Holm correction; --maps all maps every "
+                "testable one)")
+    else:
+        line = "maps: none"
+    marker = " not mapped: "
+    not_mapped = [note.removeprefix("maps: ").split(marker)[0] for note in result.notes
+                  if note.startswith("maps: ") and marker in note]
+    if not_mapped:
+        line += f"; not mapped: {_more(not_mapped)} (the report's notes say why)"
+    return line
 
 
 def write_abort_files(exc, out) -> dict:

@@ -220,3 +220,48 @@ def test_interrupting_describe_does_not_mention_a_report(monkeypatch, capsys):
     monkeypatch.setitem(entry.COMMANDS, "describe", interrupted)
     assert main(["describe", "any.vtk"]) == 130
     assert capsys.readouterr().err.strip() == "gsgw: interrupted"
+
+
+def test_the_summary_says_what_maps_made_or_why_none(database, tmp_path, capsys):
+    """--maps that mapped nothing printed nothing (the reason was only in the report's
+    notes), and the maps line did not say how many bone-sides have a significant region."""
+    import pandas as pd
+
+    out = tmp_path / "none"
+    argv = [a for a in _study_argv(database, out, "--maps") if a != "--quiet"]
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert ("maps: none (no bone-side's GPS group test rejects at 0.05 after the Holm "
+            "correction; --maps all maps every testable one)") in lines
+    out = tmp_path / "all"
+    argv = [a for a in _study_argv(database, out, "--maps", "all") if a != "--quiet"]
+    assert main(argv) == 0
+    stdout = capsys.readouterr().out
+    tables = sorted((out / "maps").glob("*_[a-z][a-z][a-z].csv"))
+    assert len(tables) == 4
+    regions = sum(bool(pd.read_csv(t)["significant"].any()) for t in tables)
+    assert (f"maps: 4 bone-side(s) in {out / 'maps'}, {regions} with a significant region "
+            "(vertices with corrected p < 0.05)") in stdout.splitlines()
+
+
+def test_the_maps_line_counts_the_significant_regions_and_names_those_not_mapped():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from sklearn_gsgw.study.console import maps_line
+
+    record = {"choice": "all", "alpha": 0.05}
+    maps = {("R", "cap"): SimpleNamespace(significant=np.array([False, True])),
+            ("R", "lun"): SimpleNamespace(significant=np.array([False, False]))}
+    result = SimpleNamespace(parameters={"maps": record, "descriptors": ["gsgw"]}, maps=maps,
+                             notes=["maps: ham:R not mapped: group(s) M with fewer than 2",
+                                    "maps: correspondence checks failed (...): lun:R"])
+    assert maps_line(result, "r12/maps") == (
+        "maps: 2 bone-side(s) in r12/maps, 1 with a significant region (vertices with "
+        "corrected p < 0.05); not mapped: ham:R (the report's notes say why)")
+    result.maps = {}
+    assert maps_line(result, "r12/maps") == (
+        "maps: none; not mapped: ham:R (the report's notes say why)")
+    result.parameters = {"descriptors": ["gsgw"]}  # no --maps
+    assert maps_line(result, "r12/maps") == ""
