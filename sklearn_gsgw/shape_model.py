@@ -13,6 +13,7 @@ they give the Procrustes (M)ANOVA of a group difference in shape.
 
 from __future__ import annotations
 
+import os
 from numbers import Integral, Real
 
 import numpy as np
@@ -23,6 +24,26 @@ from ._params import Interval, check_params
 from .procrustes import align_to, centroid_size, generalized_procrustes
 
 __all__ = ["ShapeModel"]
+
+
+def _refuse_meshes(X) -> None:
+    """A ValueError naming the first mesh or mesh file of a sequence given as X."""
+    if isinstance(X, (list, tuple)):
+        items = X
+    elif getattr(getattr(X, "dtype", None), "kind", "") == "O" and np.ndim(X) == 1:
+        items = list(X)  # an object array or Series, e.g. a mesh table's "mesh" column
+    else:
+        return
+    for i, item in enumerate(items):
+        if isinstance(item, (str, os.PathLike)):
+            what = f"a mesh file ({item!s})"
+        elif hasattr(item, "vertices") and hasattr(item, "faces"):
+            what = f"a mesh ({type(item).__name__})"
+        else:
+            continue
+        raise ValueError(f"X[{i}]: {what}, not corresponded points; ShapeModel takes "
+                         "shapes of shape (n, m, 3), e.g. "
+                         "BoneCorrespondence().fit_transform(meshes)")
 
 
 class ShapeModel(TransformerMixin, BaseEstimator):
@@ -134,6 +155,7 @@ class ShapeModel(TransformerMixin, BaseEstimator):
         self.n_dims = n_dims
 
     def _flat(self, X, *, reset: bool) -> np.ndarray:
+        _refuse_meshes(X)
         if isinstance(X, np.ndarray) and X.ndim == 3 or (
                 isinstance(X, list) and np.ndim(X) == 3):
             X = np.asarray(X, dtype=np.float64)

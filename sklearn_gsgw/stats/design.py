@@ -168,16 +168,19 @@ def check_labels(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return encode_groups(normalize_labels(y, name="y (the group labels)"))
 
 
-def check_groups(y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`check_labels`, then at least two groups of at least two members each."""
+def check_groups(y, *, cv_hint: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`check_labels`, then at least two groups of at least two members each; the
+    messages end with :data:`WHOLE_DATA_HINT` for the tests that are scored under
+    cross-validation (``cv_hint``)."""
     classes, codes, counts = check_labels(y)
+    hint = f" ({WHOLE_DATA_HINT})" if cv_hint else ""
     if len(classes) < 2:
         raise ValueError(f"a group test needs at least two groups; y has only "
-                         f"{len(classes)}: {classes.tolist()} ({WHOLE_DATA_HINT})")
+                         f"{len(classes)}: {classes.tolist()}{hint}")
     singletons = classes[counts < 2]
     if len(singletons):
         raise ValueError(f"every group needs at least two members; group(s) "
-                         f"{singletons.tolist()} have only one ({WHOLE_DATA_HINT})")
+                         f"{singletons.tolist()} have only one{hint}")
     return classes, codes, counts
 
 

@@ -46,7 +46,9 @@ import pandas as pd
 import scipy.stats
 from sklearn.base import BaseEstimator
 
+from .._messages import listing
 from .._params import Interval, Options, check_params
+from .._warnings import warn
 from ..correspondence._geometry import vertex_areas, vertex_normals
 from ..io import as_mesh
 from ..procrustes import centroid_size, generalized_procrustes
@@ -54,10 +56,12 @@ from . import clusters
 from .design import build_design, check_groups, check_same_index, encode_covariates
 from .permutation import (
     TIE_RTOL,
+    PermutationPlan,
     as_generator,
     iter_plan,
     permutation_pvalue,
     plan_permutations,
+    smallest_pvalue,
 )
 
 # Relabelings per chunk: chunk * (n_vertices) statistics held at a time.
@@ -72,9 +76,27 @@ def _as_shapes(Y, n_vertices: int) -> np.ndarray:
         raise ValueError(f"Y must have shape (n_samples, {n_vertices}, 3) (the template's "
                          f"{n_vertices} vertices) or (n_samples, {3 * n_vertices}); got "
                          f"{Y.shape}")
-    if not np.all(np.isfinite(Y)):
-        raise ValueError("Y has non-finite coordinates (NaN or inf)")
+    finite = np.isfinite(Y).all(axis=2)
+    if not finite.all():
+        bad = [f"Y[{i}] ({int(np.count_nonzero(~row))} of {n_vertices} vertices)"
+               for i, row in enumerate(finite) if not row.all()]
+        raise ValueError(f"{listing(bad)}: non-finite coordinates (NaN or inf); drop those "
+                         "shapes (and their labels) or redo their correspondence")
     return Y
+
+
+def _floor_warning(plan, counts, labels_only: bool, alpha: float) -> None:
+    """Warn when no corrected p can fall below ``alpha``, whatever the shapes."""
+    floor = smallest_pvalue(plan, counts, labels_only)
+    if floor < alpha:
+        return
+    sizes = " vs ".join(str(int(n)) for n in counts)
+    how = (f"all {plan.n_evaluated:,} relabelings of {sizes} shapes" if plan.exact else
+           f"n_permutations={plan.n_evaluated:,}")
+    fix = "more shapes per group" if plan.exact else "a larger n_permutations"
+    warn(f"VertexwiseGroupTest: the smallest attainable p is {floor:.3g} ({how}), not "
+         f"below alpha={alpha:g}: no vertex can be significant; it needs {fix}",
+         UserWarning)
 
 
 def normal_displacements(Y, faces, *, scaling=True):
@@ -276,12 +298,18 @@ class VertexwiseGroupTest(BaseEstimator):
         Returns
         -------
         self
+
+        Warns
+        -----
+        UserWarning
+            When the smallest p the relabelings can give is not below ``alpha`` (2 vs 2:
+            1/3; or too few ``n_permutations``), so that no vertex can be significant.
         """
         check_params(self)
         check_same_index(y=y, covariates=covariates)
         template = as_mesh(template, name="template")
         Y = _as_shapes(Y, template.n_vertices)
-        classes, codes, counts = check_groups(y)
+        classes, codes, counts = check_groups(y, cv_hint=False)
         if len(codes) != len(Y):
             raise ValueError(f"y has {len(codes)} labels but Y has {len(Y)} shapes")
         encoded = encode_covariates(covariates, len(codes))
@@ -291,6 +319,8 @@ class VertexwiseGroupTest(BaseEstimator):
         self._cluster_setup(np.asarray(template.faces, dtype=np.int64), mean, design,
                             len(classes))
         self._test(d, codes, counts, design, labels_only=encoded.n_columns == 0)
+        _floor_warning(PermutationPlan(self.exact_, self.n_permutations_), counts,
+                       encoded.n_columns == 0, self.alpha)
         self.effect_, self.pairs_ = _effects(d, codes, classes, design)
         self.mean_shape_, self.normals_, self.aligned_ = mean, normals, aligned
         self.displacement_ = d
