@@ -2,13 +2,15 @@
 
 :func:`run` checks the ``--cache`` folder, loads DATA (a manifest ``.csv``, a folder
 matched by ``--pattern``, or a folder in the wrist-database layout), selects the sides
-and bones, checks that the group and covariate columns exist, and runs the study through
+and bones, checks that the group and covariate columns exist and have a value for every
+subject, and runs the study through
 :func:`~sklearn_gsgw.cli.reporting.run_and_report` with the options of the command line.
 """
 
 from __future__ import annotations
 
 from .._filesystem import check_writable_folder
+from .._messages import listing
 from ..datasets import load_manifest, load_mesh_folder, load_wrist_database, select_meshes
 from ..study.sides import POOLED
 from ..study.table_checks import check_columns
@@ -39,6 +41,29 @@ def _load_study_table(args):
     return select_meshes(table, sides=sides, bones=args.bones)
 
 
+def _check_filled(table, args) -> None:
+    """A ValueError naming the subjects without a group or covariate value, and how to
+    fix it from the command line: fill the value in the CSV it comes from, leave the
+    covariate out, or (in a manifest) delete those subjects' rows."""
+    source = args.metadata if args.metadata is not None else args.data
+    in_manifest = args.metadata is None and args.data.suffix.lower() == ".csv"
+    for column in [args.group_column, *(args.covariates or ())]:
+        absent = table[column].isna()
+        if not absent.any():
+            continue
+        subjects = table.loc[absent, "subject"].astype(str).unique().tolist()
+        covariate = column != args.group_column
+        fixes = [f"fill it in {source}"]
+        if in_manifest:
+            fixes.append(f"delete those subjects' rows from {source}")
+        if covariate:
+            fixes.append(f"leave {column!r} out of --covariates")
+        fix = ", ".join(fixes[:-1]) + f" or {fixes[-1]}" if len(fixes) > 1 else fixes[0]
+        raise ValueError(f"{'covariate' if covariate else 'group column'} {column!r} is "
+                         f"missing for {len(subjects)} subject(s): {listing(subjects)}; "
+                         f"{fix}")
+
+
 def run(args) -> int:
     """Run ``gsgw study`` with the parsed options ``args``; return the exit status."""
     if args.cache is not None:  # before the meshes are read
@@ -47,6 +72,7 @@ def run(args) -> int:
     table = _load_study_table(args)
     check_columns(table, [args.group_column, *(args.covariates or ())],
                   source=_data_source(args))
+    _check_filled(table, args)
     return run_and_report(
         table, args, group_column=args.group_column, descriptors=args.descriptors,
         n_eigs=args.n_eigs, resolution=args.resolution, n_components=args.n_components,

@@ -342,3 +342,27 @@ def test_a_closed_pipe_ends_describe_quietly(tmp_path):
     stderr = process.stderr.read().decode()
     assert process.wait(timeout=120) == 1
     assert stderr == ""
+
+
+def test_a_missing_covariate_or_group_says_how_to_fix_it(tmp_path, capsys):
+    """gsgw study said "covariate 'age' is missing for 1 subject(s): 90003" and no more."""
+    for name in "abc":  # the check comes before any mesh is read
+        (tmp_path / f"{name}.vtk").write_text("")
+    manifest = tmp_path / "cohort.csv"
+    manifest.write_text("path,subject,bone,side,sex,age\na.vtk,90001,lun,R,F,30\n"
+                        "b.vtk,90002,lun,R,M,31\nc.vtk,90003,lun,R,M,\n")
+    code, _, err = run(["study", manifest, "--covariates", "age", "--quiet", "--out",
+                        tmp_path / "o"], capsys)
+    assert code == 1
+    assert err == (f"gsgw: error: covariate 'age' is missing for 1 subject(s): 90003; fill "
+                   f"it in {manifest}, delete those subjects' rows from {manifest} or leave "
+                   "'age' out of --covariates\n")
+    metadata = tmp_path / "subjects.csv"
+    metadata.write_text("subject,sex\n90001,F\n90002,\n90003,M\n")
+    manifest.write_text("path,subject,bone,side\na.vtk,90001,lun,R\nb.vtk,90002,lun,R\n"
+                        "c.vtk,90003,lun,R\n")
+    code, _, err = run(["study", manifest, "--metadata", metadata, "--quiet", "--out",
+                        tmp_path / "o"], capsys)
+    assert code == 1
+    assert err == (f"gsgw: error: group column 'sex' is missing for 1 subject(s): 90002; "
+                   f"fill it in {metadata}\n")
