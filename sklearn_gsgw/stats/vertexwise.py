@@ -167,6 +167,10 @@ class VertexwiseGroupTest(BaseEstimator):
     tfce_step : float, default=0.5
         The threshold step ``dh`` of ``correction="tfce"``.
     random_state : None, int, numpy Generator or RandomState, default=None
+    alpha_warning : bool, default=True
+        Warn (``UserWarning``) from ``fit`` when the smallest p the relabelings can give
+        is not below ``alpha`` (2 vs 2 subjects: 1/3), so that no vertex can be
+        significant; a caller that reports it otherwise (the study's notes) turns it off.
 
     Attributes
     ----------
@@ -268,10 +272,12 @@ class VertexwiseGroupTest(BaseEstimator):
         "cluster_threshold": [Interval(Real, 0, None, closed="neither"), None],
         "tfce_step": [Interval(Real, 0, None, closed="neither")],
         "random_state": ["random_state", np.random.Generator],
+        "alpha_warning": ["boolean"],
     }
 
     def __init__(self, *, n_permutations=1000, scaling=True, alpha=0.05, correction="max",
-                 cluster_threshold=None, tfce_step=0.5, random_state=None):
+                 cluster_threshold=None, tfce_step=0.5, random_state=None,
+                 alpha_warning=True):
         self.n_permutations = n_permutations
         self.scaling = scaling
         self.alpha = alpha
@@ -279,6 +285,7 @@ class VertexwiseGroupTest(BaseEstimator):
         self.cluster_threshold = cluster_threshold
         self.tfce_step = tfce_step
         self.random_state = random_state
+        self.alpha_warning = alpha_warning
 
     def fit(self, Y, y, *, template, covariates=None):
         """Test every vertex.
@@ -302,8 +309,9 @@ class VertexwiseGroupTest(BaseEstimator):
         Warns
         -----
         UserWarning
-            When the smallest p the relabelings can give is not below ``alpha`` (2 vs 2:
-            1/3; or too few ``n_permutations``), so that no vertex can be significant.
+            With ``alpha_warning``, when the smallest p the relabelings can give is not
+            below ``alpha`` (2 vs 2: 1/3; or too few ``n_permutations``), so that no vertex
+            can be significant.
         """
         check_params(self)
         check_same_index(y=y, covariates=covariates)
@@ -319,8 +327,9 @@ class VertexwiseGroupTest(BaseEstimator):
         self._cluster_setup(np.asarray(template.faces, dtype=np.int64), mean, design,
                             len(classes))
         self._test(d, codes, counts, design, labels_only=encoded.n_columns == 0)
-        _floor_warning(PermutationPlan(self.exact_, self.n_permutations_), counts,
-                       encoded.n_columns == 0, self.alpha)
+        if self.alpha_warning:
+            _floor_warning(PermutationPlan(self.exact_, self.n_permutations_), counts,
+                           encoded.n_columns == 0, self.alpha)
         self.effect_, self.pairs_ = _effects(d, codes, classes, design)
         self.mean_shape_, self.normals_, self.aligned_ = mean, normals, aligned
         self.displacement_ = d

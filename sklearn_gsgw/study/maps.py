@@ -242,7 +242,7 @@ def map_bone_side(task) -> BoneSideMap:
     template = correspondence.template_
     test = VertexwiseGroupTest(n_permutations=options["n_permutations"],
                                alpha=options["alpha"], correction=CORRECTION,
-                               random_state=seed)
+                               random_state=seed, alpha_warning=False)  # the notes say it
     test.fit(Y, y, template=template, covariates=covariates)
     model = ShapeModel().fit(Y)
     # the Procrustes mean moved rigidly (no scaling: mesh units) onto the template

@@ -72,6 +72,9 @@ def test_a_design_that_cannot_reach_alpha_warns_with_its_smallest_p(n, n_permuta
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # 4 vs 4: 70 relabelings, 2 / 70 < 0.05
         VertexwiseGroupTest().fit(_shapes(8), ["F"] * 4 + ["M"] * 4, template=SPHERE)
+        # a caller that says it otherwise (the study, in its notes) turns it off
+        VertexwiseGroupTest(n_permutations=n_permutations, alpha_warning=False).fit(
+            Y, y, template=SPHERE)
 
 
 def test_shape_model_refuses_meshes_naming_what_it_takes():

@@ -186,7 +186,12 @@ def test_maps_and_sensitivity_take_a_bone_code_and_side_words_like_bones(slicer_
     assert set(table["bone"]) == {"capitate", "lunate"}
     study = dict(descriptors=("gps",), n_eigs=8, n_components=2, n_permutations=9,
                  sensitivity_resolutions=(3,), sensitivity_n_eigs=(6, 8), n_jobs=1)
-    result = run_study(table, maps="cap:right, lun:R", sensitivity=("right", "cap"), **study)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        result = run_study(table, maps="cap:right, lun:R", sensitivity=("right", "cap"),
+                           **study)
+    # 9 permutations cannot reach 0.05: said in the notes, not by each map's test
+    assert not [w for w in seen if "VertexwiseGroupTest" in str(w.message)]
     assert list(result.maps) == [("R", "capitate"), ("R", "lunate")]
     assert result.parameters["sensitivity"] == ["R", "capitate"]
     assert result.sensitivity is not None
