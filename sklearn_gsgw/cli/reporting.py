@@ -17,6 +17,7 @@ import time
 from .. import study
 from ..study.aborts import StudyAbortedError
 from ..study.console import (
+    maps_line,
     repaired_lines,
     say,
     skipped_lines,
@@ -29,7 +30,8 @@ from .parser import PROG
 
 
 def run_and_report(table, args, **study_options) -> int:
-    check_report_folder(args.out, overwrite=args.overwrite, writable=True)  # before the run
+    check_report_folder(args.out, overwrite=args.overwrite, writable=True,  # before the run
+                        overwrite_hint=f"{PROG} {args.command} --overwrite")
     verbose = 0 if args.quiet else 1
     unmatched = unmatched_line(table, getattr(args, "data", None), getattr(args, "pattern", None))
     if unmatched and args.quiet:
@@ -105,6 +107,7 @@ def _print_summary(result, files) -> None:
         say(shown.to_string())
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in files.timings.items())
     say(f"\ntimings: {timing}")
-    if result.maps:
-        say(f"maps: {len(result.maps)} bone-side(s) in {files['report.html'].parent / 'maps'}")
+    line = maps_line(result, files["report.html"].parent / "maps")
+    if line:
+        say(line)
     say(f"report: {files['report.html']}")
