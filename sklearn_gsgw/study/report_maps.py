@@ -31,7 +31,7 @@ from .map_files import map_stem
 from .map_view import PLOTLY_HINT, effect_views_html, plotly_available
 from .maps import BoneSideMap, group_split
 from .names import bone_label, side_label
-from .report_tables import Cell, Grid, format_pvalue, html_grid, markdown_grid
+from .report_tables import SIGNIFICANT, Cell, Grid, format_pvalue, html_grid, markdown_grid
 
 __all__ = ["make_map_figures", "map_captions", "maps_html", "maps_markdown", "maps_methods"]
 
@@ -146,7 +146,8 @@ def _summary_grid(maps: list, side: str) -> Grid:
                 caption=f"{side_label(side)}: vertex-wise maps (normal displacement, "
                         "max-statistic family-wise correction over the vertices)",
                 legend=["significant area: the share of the mean bone's surface whose "
-                        "corrected p is below alpha (the outlined region of the figures)"])
+                        "corrected p is below alpha (the outlined region of the figures); "
+                        f"{SIGNIFICANT}: some vertex has a corrected p below alpha"])
 
 
 def _worst(table, column, largest: bool) -> Cell:
@@ -211,14 +212,18 @@ def maps_methods(result) -> str:
     covariates = (f"{' + '.join(m.covariates)} + group" if m.covariates else "group")
     scheme = "Freedman-Lane residual permutation" if m.covariates else "label permutation"
     where = ", ".join(_where(x) for x in maps)
+    choice = result.parameters.get("maps", {}).get("choice", "given")
+    choice = choice if isinstance(choice, str) else ", ".join(choice)
     return (
         f"Vertex-wise maps ({len(maps)} bone-side{'s' if len(maps) != 1 else ''}: {where}; "
-        f"chosen: {result.parameters.get('maps', {}).get('choice', 'given')}). Each bone "
+        f"chosen: {choice}). Each bone "
         f"side's meshes (each side on its own) were put in dense correspondence with a "
         f"template (BoneCorrespondence): the medoid mesh, remeshed to at most 5,000 "
         f"vertices, refined once into the cohort's mean shape by generalized Procrustes "
-        f"analysis of the maps onto it; each map a similarity (rotation, translation, "
-        f"scale) from the common frame, screened from 11 starting rotations and refined "
+        f"analysis of the maps onto it that share the cohort's pose; each map a "
+        f"similarity (rotation, translation, scale) from the common frame (or from the "
+        f"principal axes where they fit clearly better), screened from 11 starting "
+        f"rotations and refined "
         f"by point-to-plane ICP, then each template vertex projected onto the subject's "
         f"surface. The corresponding points were superimposed by generalized Procrustes "
         f"analysis with scaling (put back at their mean centroid size, in mesh units), and "
