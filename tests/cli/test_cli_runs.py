@@ -152,6 +152,15 @@ def _alive_in_session(session: int) -> list[str]:
     return [line for line in ps.stdout.splitlines() if line.split()[1:2] != ["Z"]]
 
 
+def _default_signals() -> None:
+    """In the child: SIGINT and SIGTERM at their defaults, as in a terminal. A test run
+    started in the background by a non-interactive shell inherits SIGINT ignored, and a
+    Python started so keeps it ignored (it installs KeyboardInterrupt only over the
+    default)."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def _wait_for_progress(process, deadline: float) -> str:
     """Read stderr until the spectra's bar has ticked at least once."""
     seen = b""
@@ -178,7 +187,7 @@ def test_a_signal_during_the_spectra_stops_the_run_and_its_workers(tmp_path, sig
     process = subprocess.Popen(
         [sys.executable, "-m", "sklearn_gsgw", "demo", "--quick", "--no-figures", "--out",
          str(out), "--n-jobs", str(n_jobs)], cwd=REPO, stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE, start_new_session=True)
+        stderr=subprocess.PIPE, start_new_session=True, preexec_fn=_default_signals)
     try:
         _wait_for_progress(process, time.monotonic() + 60)
         process.send_signal(signum)
