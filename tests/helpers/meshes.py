@@ -29,3 +29,30 @@ def defective_icosphere(kind):
         other = 2 * V[0] - V[1:]  # the point reflection through vertex 0
         return np.vstack([V, other]), np.vstack([F, np.where(F == 0, 0, F + len(V) - 1)])
     raise AssertionError(kind)
+
+
+def ellipsoid_bone():
+    """An icosphere stretched to semi-axes 12, 7, 5 along x, y, z: vertices, faces and a
+    field running from -1 to 1 along x."""
+    sphere = make_icosphere(3)
+    V = np.asarray(sphere.vertices) * [12.0, 7.0, 5.0]
+    return V, np.asarray(sphere.faces), V[:, 0] / 12.0
+
+
+def turned_capitate():
+    """A synthetic right capitate (not convex: a head, a neck and a base), turned and moved
+    out of its principal frame: vertices and faces."""
+    from sklearn_gsgw.datasets import make_carpal_cohort
+
+    table = make_carpal_cohort(n_female=1, n_male=1, n_vertices=502, bones=["cap"])
+    mesh = table[table["side"] == "R"].mesh.iloc[0]
+    turn = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]
+    return np.asarray(mesh.vertices) @ turn.T + [40.0, -7.0, 3.0], np.asarray(mesh.faces)
+
+
+def outward_face_normals(V, F):
+    """Unit normals (f, 3) of the triangles, turned outwards (positive signed volume)."""
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
+    return n if volume > 0 else -n

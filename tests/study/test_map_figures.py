@@ -8,7 +8,6 @@ from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 
 from sklearn_gsgw.correspondence._geometry import vertex_areas
-from sklearn_gsgw.datasets import make_carpal_cohort, make_icosphere
 from sklearn_gsgw.shape_model import ShapeModel
 from sklearn_gsgw.study.map_figures import (
     VIEWS,
@@ -20,6 +19,7 @@ from sklearn_gsgw.study.map_figures import (
 )
 from sklearn_gsgw.study.map_projection import _outline
 from sklearn_gsgw.study.plotting import _new_figure, figure_to_png
+from tests.helpers.meshes import ellipsoid_bone, outward_face_normals, turned_capitate
 
 #: The screen axes (right, up) each default view must show, in the principal frame: +x to
 #: the right in the views along the short and the middle axis, z up in those along x.
@@ -33,27 +33,12 @@ SCREENS = {"from +z (short axis)": ([1, 0, 0], [0, 1, 0]),
 
 @pytest.fixture(scope="module")
 def bone():
-    sphere = make_icosphere(3)
-    V = np.asarray(sphere.vertices) * [12.0, 7.0, 5.0]
-    return V, np.asarray(sphere.faces), V[:, 0] / 12.0
+    return ellipsoid_bone()
 
 
 @pytest.fixture(scope="module")
 def capitate():
-    """A synthetic right capitate (not convex: a head, a neck and a base), turned and moved
-    out of its principal frame."""
-    table = make_carpal_cohort(n_female=1, n_male=1, n_vertices=502, bones=["cap"])
-    mesh = table[table["side"] == "R"].mesh.iloc[0]
-    turn = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]
-    return np.asarray(mesh.vertices) @ turn.T + [40.0, -7.0, 3.0], np.asarray(mesh.faces)
-
-
-def _outward_normals(V, F):
-    """Unit normals (f, 3) of the triangles, turned outwards (positive signed volume)."""
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
-    return n if volume > 0 else -n
+    return turned_capitate()
 
 
 def _panels(figure):
@@ -83,7 +68,7 @@ def test_each_panel_draws_the_triangles_facing_its_view_with_x_to_the_right(capi
     effect = np.linspace(-1.0, 1.0, len(V))
     figure = plot_effect_map(V, F, effect)
     P = principal_frame(V)
-    normals = _outward_normals(P, F)
+    normals = outward_face_normals(P, F)
     panels = _panels(figure)
     assert list(panels) == [view[-1] for view in VIEWS] == list(SCREENS)
     for title, (right, up) in SCREENS.items():

@@ -7,41 +7,26 @@ import numpy as np
 import pytest
 from mpl_toolkits.mplot3d import proj3d
 
-from sklearn_gsgw.datasets import make_carpal_cohort, make_icosphere
 from sklearn_gsgw.study.map_projection import VIEWS, _camera, _outline, principal_frame
 from sklearn_gsgw.study.plotting import _new_figure
+from tests.helpers.meshes import ellipsoid_bone, outward_face_normals, turned_capitate
 
 
 @pytest.fixture(scope="module")
 def bone():
-    sphere = make_icosphere(3)
-    V = np.asarray(sphere.vertices) * [12.0, 7.0, 5.0]
-    return V, np.asarray(sphere.faces), V[:, 0] / 12.0
+    return ellipsoid_bone()
 
 
 @pytest.fixture(scope="module")
 def capitate():
-    """A synthetic right capitate (not convex: a head, a neck and a base), turned and moved
-    out of its principal frame."""
-    table = make_carpal_cohort(n_female=1, n_male=1, n_vertices=502, bones=["cap"])
-    mesh = table[table["side"] == "R"].mesh.iloc[0]
-    turn = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]
-    return np.asarray(mesh.vertices) @ turn.T + [40.0, -7.0, 3.0], np.asarray(mesh.faces)
-
-
-def _outward_normals(V, F):
-    """Unit normals (f, 3) of the triangles, turned outwards (positive signed volume)."""
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
-    return n if volume > 0 else -n
+    return turned_capitate()
 
 
 @pytest.mark.parametrize("shape", ["ellipsoid", "capitate"])
 def test_the_default_views_see_every_triangle_within_55_degrees_of_face_on(
         shape, bone, capitate):
     V, F = bone[:2] if shape == "ellipsoid" else capitate
-    normals = _outward_normals(principal_frame(V), F)
+    normals = outward_face_normals(principal_frame(V), F)
     eyes = np.array([[np.cos(np.radians(e)) * np.cos(np.radians(a)),
                       np.cos(np.radians(e)) * np.sin(np.radians(a)),
                       np.sin(np.radians(e))] for e, a, *_ in VIEWS])
