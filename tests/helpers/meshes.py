@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sklearn_gsgw.datasets import make_icosphere
+from sklearn_gsgw.datasets import make_carpal_cohort, make_icosphere
 
 
 def defective_icosphere(kind):
@@ -42,8 +42,6 @@ def ellipsoid_bone():
 def turned_capitate():
     """A synthetic right capitate (not convex: a head, a neck and a base), turned and moved
     out of its principal frame: vertices and faces."""
-    from sklearn_gsgw.datasets import make_carpal_cohort
-
     table = make_carpal_cohort(n_female=1, n_male=1, n_vertices=502, bones=["cap"])
     mesh = table[table["side"] == "R"].mesh.iloc[0]
     turn = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]
