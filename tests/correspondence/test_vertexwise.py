@@ -70,7 +70,9 @@ def test_outward_normals_whatever_the_template_orientation():
 
 def test_exact_enumeration_matches_a_naive_max_statistic_loop():
     Y, y, sphere = _shapes(6, effect=0.3, seed=3)
-    test = VertexwiseGroupTest(n_permutations=1000).fit(Y, y, template=sphere)
+    # 3 vs 3: 20 relabelings, none can reach alpha (the statistics are what is checked)
+    test = VertexwiseGroupTest(n_permutations=1000, alpha_warning=False).fit(
+        Y, y, template=sphere)
     assert test.exact_ and test.n_permutations_ == 20
     d = test.displacement_
     maxima, per_vertex = [], np.zeros(d.shape[1])
@@ -238,8 +240,8 @@ def test_cluster_correction_matches_a_naive_enumeration():
     from sklearn_gsgw.correspondence._geometry import vertex_areas
 
     Y, y, sphere = _shapes(6, effect=0.4, seed=5)
-    test = VertexwiseGroupTest(correction="cluster", cluster_threshold=2.0).fit(
-        Y, y, template=sphere)
+    test = VertexwiseGroupTest(correction="cluster", cluster_threshold=2.0,
+                               alpha_warning=False).fit(Y, y, template=sphere)
     assert test.exact_ and test.threshold_ == 2.0
     faces = np.asarray(sphere.faces)
     areas = vertex_areas(test.mean_shape_, faces)
@@ -292,7 +294,8 @@ def test_tfce_matches_a_naive_enumeration():
     from sklearn_gsgw.correspondence._geometry import vertex_areas
 
     Y, y, sphere = _shapes(6, effect=0.4, seed=6)
-    test = VertexwiseGroupTest(correction="tfce", tfce_step=0.25).fit(Y, y, template=sphere)
+    test = VertexwiseGroupTest(correction="tfce", tfce_step=0.25, alpha_warning=False).fit(
+        Y, y, template=sphere)
     faces = np.asarray(sphere.faces)
     areas = vertex_areas(test.mean_shape_, faces)
     np.testing.assert_allclose(test.tfce_, _naive_tfce(test.statistic_, faces, areas, 0.25),

@@ -7,6 +7,7 @@ import importlib
 import inspect
 import math
 import os
+import warnings
 from numbers import Integral, Real
 from pathlib import Path
 
@@ -84,7 +85,9 @@ def _fit(estimator, spectra):
     if isinstance(estimator, ShapeModel):
         return estimator.fit(shapes)
     if isinstance(estimator, VertexwiseGroupTest):
-        return estimator.fit(shapes, [0, 0, 0, 1, 1, 1], template=sphere)
+        with warnings.catch_warnings():  # 3 vs 3 cannot reach alpha, which is not the point
+            warnings.filterwarnings("ignore", "VertexwiseGroupTest: the smallest attainable p")
+            return estimator.fit(shapes, [0, 0, 0, 1, 1, 1], template=sphere)
     return estimator.fit(spectra)
 
 
