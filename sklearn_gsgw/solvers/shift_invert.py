@@ -66,7 +66,7 @@ class ShiftInvertOperator:
         r = Xt.shape[0]
         self.n_solves += r
         B, X, Yt, _ = self.buffers(r)
-        np.multiply(Xt, self._sqrt_a, out=B.T)  # along the rows of Xt: 3x faster than along B's
+        np.multiply(Xt, self._sqrt_a, out=B.T)  # walks Xt's contiguous rows
         Y = self._factor.solve(B, out=X)
         np.multiply(Y.T, self._sqrt_a, out=Yt)
         return Yt

@@ -136,8 +136,8 @@ def sensitivity_grid(spectra, y, *, resolutions=DEFAULT_SENSITIVITY_RESOLUTIONS,
         n_jobs=n_jobs,
         error_score="raise",
     )
-    # 20 x 500 matrices: one BLAS thread beats a thread pool; the caller's limits are
-    # restored by the last concurrent call to return (as around every batch of meshes)
+    # n x p matrices of a few dozen rows: a BLAS thread pool costs more than it gives; the
+    # caller's limits are restored by the last concurrent call to return
     with one_blas_thread_in_caller():
         search.fit(list(spectra), y)
     cv = search.cv_results_
