@@ -9,7 +9,6 @@ The tables are :class:`~.report_tables.Grid` objects of :mod:`.report_grids`.
 
 from __future__ import annotations
 
-import base64
 import html
 
 import numpy as np
@@ -27,7 +26,7 @@ from .report_grids import (
 )
 from .report_maps import maps_html, maps_markdown, maps_methods
 from .report_methods import methods_text
-from .report_style import html_document
+from .report_style import html_document, html_figure
 from .report_tables import html_grid, markdown_grid
 from .result import StudyResult
 
@@ -187,13 +186,8 @@ def html_page(result: StudyResult, pngs: dict, timings: dict | None = None) -> s
     if pngs:
         captions = figure_captions(result)
         parts.append("<h2>Figures</h2>")
-        for name, png in pngs.items():
-            if name not in captions:
-                continue
-            data = base64.b64encode(png).decode("ascii")
-            parts.append(f'<figure id="fig-{name}"><img alt="{html.escape(name)}" '
-                         f'src="data:image/png;base64,{data}"><figcaption>'
-                         f"{html.escape(captions[name])}</figcaption></figure>")
+        parts += [html_figure(name, png, captions[name]) for name, png in pngs.items()
+                  if name in captions]
     parts += maps_html(result, pngs)
     parts += ["<h2>Methods</h2>", f'<p class="methods">{html.escape(methods_text(result))}</p>']
     if result.maps:

@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+import base64
 import html
+import io
 
-__all__ = ["CSS", "html_document"]
+from PIL import Image, features
+
+__all__ = ["CSS", "EMBEDDED_QUALITY", "embedded_image", "html_document", "html_figure"]
+
+#: WebP quality of the figures embedded in ``report.html`` (the ``figures/*.png`` files
+#: are the lossless originals).
+EMBEDDED_QUALITY = 90
 
 CSS = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; max-width: 70em;
@@ -29,3 +37,24 @@ def html_document(title: str, sections: list[str]) -> str:
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
             f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>\n"
             + "\n".join(sections) + "\n</body></html>\n")
+
+
+def embedded_image(png: bytes) -> str:
+    """The ``data:`` URI of a figure for ``report.html``: lossy WebP at
+    :data:`EMBEDDED_QUALITY` (the page stays small enough to send), or the PNG itself when
+    Pillow cannot write WebP or the WebP would not be smaller."""
+    data, mime = png, "image/png"
+    if features.check("webp"):
+        buffer = io.BytesIO()
+        Image.open(io.BytesIO(png)).convert("RGB").save(buffer, format="WEBP",
+                                                       quality=EMBEDDED_QUALITY)
+        if buffer.tell() < len(png):
+            data, mime = buffer.getvalue(), "image/webp"
+    return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
+def html_figure(name: str, png: bytes, caption: str) -> str:
+    """``<figure id="fig-{name}">``: the embedded image and its caption."""
+    return (f'<figure id="fig-{name}"><img alt="{html.escape(name)}" '
+            f'src="{embedded_image(png)}"><figcaption>{html.escape(caption)}'
+            f"</figcaption></figure>")

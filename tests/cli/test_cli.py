@@ -218,7 +218,7 @@ def test_demo_quick_writes_the_full_report(tmp_path, capsys):
     code, stdout, err = run(["demo", "--quick", "--out", out, "--n-permutations", "49"], capsys)
     assert code == 0, err
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 5
+    assert html.count("<figure id=\"fig-") == 5
     assert "Right wrist" in html and "Left wrist" in html
     results = pd.read_csv(out / "results.csv")
     assert len(results) == 2 * 9 * 4

@@ -4,6 +4,7 @@ the report files and the figures."""
 from __future__ import annotations
 
 import base64
+import io
 import pickle
 import re
 import sys
@@ -11,6 +12,7 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
+from PIL import Image
 from sklearn.utils.estimator_checks import parametrize_with_checks
 from statsmodels.stats.multitest import multipletests
 
@@ -359,11 +361,19 @@ def test_report_files_and_self_contained_html(small_result, tmp_path):
     for path in files.values():
         assert path.is_file() and path.stat().st_size > 0
     html = files["report.html"].read_text()
-    images = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    assert len(images) == 5
-    for data, name in zip(images, ("gsgw_codes", "kernel_bank", "sensitivity",
-                                   "eigenfunctions", "group_scores"), strict=True):
-        assert base64.b64decode(data) == files[f"figures/{name}.png"].read_bytes()
+    images = re.findall(r'<figure id="fig-(\w+)"><img alt="\w+" '
+                        r'src="data:image/(webp|png);base64,([^"]+)"', html)
+    assert [name for name, _, _ in images] == ["gsgw_codes", "kernel_bank", "sensitivity",
+                                                "eigenfunctions", "group_scores"]
+    for name, kind, data in images:
+        # each embedded picture is its figure file, smaller, within 3 of 255 per channel
+        png = files[f"figures/{name}.png"].read_bytes()
+        embedded = base64.b64decode(data)
+        assert kind == "webp" and len(embedded) < len(png)
+        original = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
+        shown = np.asarray(Image.open(io.BytesIO(embedded)).convert("RGB"), dtype=float)
+        assert shown.shape == original.shape
+        assert np.abs(shown - original).mean() <= 3.0
     assert "Right wrist" in html and "Left wrist" in html
     # 2 sides x (group tests, details, corrected), and the sensitivity grid
     assert html.count("<table>") == 7
