@@ -28,7 +28,7 @@ import pandas as pd
 
 from .._messages import listing
 from ..io import read_coordinate_system
-from .names import bone_label, side_label
+from .names import bone_label, row_label, side_label
 
 __all__ = ["coordinate_system_notes", "declared_systems", "map_coordinate_system"]
 
@@ -58,20 +58,6 @@ def _may_be_mapped(side, bone, maps) -> bool:
     if maps is None:
         return False
     return not isinstance(maps, tuple) or (str(side), str(bone)) in maps
-
-
-def _labels(table: pd.DataFrame, rows) -> list[str]:
-    """Each row as the messages name it: its ``path``, else its ``mesh`` file, else
-    ``"row i"`` (an in-memory mesh)."""
-    paths = table["path"] if "path" in table.columns else table["mesh"]
-    labels = []
-    for row in rows:
-        given = paths.iat[row]
-        if not isinstance(given, (str, os.PathLike)):
-            given = table["mesh"].iat[row]
-        labels.append(os.fspath(given) if isinstance(given, (str, os.PathLike))
-                      else f"row {row}")
-    return labels
 
 
 def _mixed(where: str, named: dict, mapped: bool) -> str:
@@ -126,7 +112,7 @@ def coordinate_system_notes(table: pd.DataFrame, maps=None) -> list[str]:
     notes = []
     for side, bone in dict.fromkeys(keys):
         rows = [i for i, key in enumerate(keys) if key == (side, bone)]
-        named = {system: _labels(table, [i for i in rows if systems[i] == system])
+        named = {system: [row_label(table, i) for i in rows if systems[i] == system]
                  for system in ("RAS", "LPS") if any(systems[i] == system for i in rows)}
         silent = [i for i in rows if systems[i] is None]
         where = f"{side_label(side)}, {bone_label(bone)}"
@@ -136,5 +122,6 @@ def coordinate_system_notes(table: pd.DataFrame, maps=None) -> list[str]:
                 raise ValueError(_mixed(where, named, mapped))
             notes.append(_mixed(where, named, mapped))
         elif named and silent:
-            notes.append(_partly(where, next(iter(named)), _labels(table, silent), len(rows)))
+            notes.append(_partly(where, next(iter(named)),
+                                 [row_label(table, row) for row in silent], len(rows)))
     return notes

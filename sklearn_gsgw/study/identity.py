@@ -19,7 +19,7 @@ import pandas as pd
 from .._cache import file_digest, mesh_digest
 from .._messages import listing
 from ..io import as_mesh
-from .names import bone_label, side_label
+from .names import bone_label, row_label, side_label
 
 __all__ = ["duplicate_groups", "duplicate_mesh_notes", "input_digests"]
 
@@ -57,10 +57,7 @@ def _row(table: pd.DataFrame, position: int) -> str:
     """``subject 90002, Right wrist, Capitate (path)``: a row as the messages name it."""
     row = table.iloc[position]
     where = f"subject {row['subject']}, {side_label(row['side'])}, {bone_label(row['bone'])}"
-    path = row["path"] if "path" in table.columns else row["mesh"]
-    if not isinstance(path, (str, os.PathLike)):
-        path = f"row {position}"
-    return f"{where} ({path})"
+    return f"{where} ({row_label(table, position)})"
 
 
 def _described(table: pd.DataFrame, groups) -> str:

@@ -16,7 +16,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from .names import bone_label
+from .names import bone_label, row_labels
 from .sides import MIRRORED, ORIGINAL_SIDE, POOLED
 
 __all__ = ["QC_COLUMNS", "inputs_methods", "mesh_qc_csv", "mesh_qc_html", "mesh_qc_markdown",
@@ -31,17 +31,6 @@ QC_COLUMNS = ("subject", "side", "bone", "path", "mirrored", "n_vertices", "n_fa
 FLAG_MIN_ANGLE = 1.0
 #: ... or is this much larger or smaller in length than its bone-side's median.
 FLAG_RELATIVE_SIZE = 1.5
-
-
-def _paths(table: pd.DataFrame) -> list[str]:
-    """The file of each row (its ``path``, else its ``mesh`` when that is a path), else
-    ``"row i"`` (its position in the study's table)."""
-    paths = table["path"] if "path" in table.columns else [None] * len(table)
-    names = []
-    for i, path, mesh in zip(table.index, paths, table["mesh"], strict=True):
-        given = path if isinstance(path, (str, os.PathLike)) else mesh
-        names.append(os.fspath(given) if isinstance(given, (str, os.PathLike)) else f"row {i}")
-    return names
 
 
 def _relative_sizes(table: pd.DataFrame, area: np.ndarray, used: np.ndarray) -> np.ndarray:
@@ -98,7 +87,7 @@ def mesh_qc_table(table: pd.DataFrame, facts, errors, left_out=None) -> pd.DataF
 
     qc = pd.DataFrame({
         "subject": table["subject"].to_numpy(), "side": side.to_numpy(),
-        "bone": table["bone"].to_numpy(), "path": _paths(table), "mirrored": mirrored,
+        "bone": table["bone"].to_numpy(), "path": row_labels(table), "mirrored": mirrored,
         "n_vertices": pd.array(fact("n_vertices", None), dtype="Int64"),
         "n_faces": pd.array(fact("n_faces", None), dtype="Int64"),
         "area": area, "min_angle": np.array(fact("min_angle"), dtype=float),
@@ -110,7 +99,7 @@ def mesh_qc_table(table: pd.DataFrame, facts, errors, left_out=None) -> pd.DataF
     if left_out is not None and len(left_out):
         rest = pd.DataFrame({"subject": left_out["subject"].to_numpy(),
                              "side": left_out["side"].to_numpy(),
-                             "bone": left_out["bone"].to_numpy(), "path": _paths(left_out),
+                             "bone": left_out["bone"].to_numpy(), "path": row_labels(left_out),
                              "mirrored": False, "repairs": "", "status": "not used",
                              "reason": left_out["reason"].to_numpy(), "digest": ""})
         qc = pd.concat([qc, rest.reindex(columns=list(QC_COLUMNS))], ignore_index=True)

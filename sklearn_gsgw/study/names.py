@@ -8,11 +8,16 @@ right wrist, the left wrist, then any other code alphabetically.
 
 from __future__ import annotations
 
+import os
+
+import pandas as pd
+
 from ..datasets import ALL_BONES, CARPAL_BONES
 from ..datasets._names import bone_key, normalize_side
 
 __all__ = ["BONE_NAMES", "DEFAULT_DESCRIPTORS", "DESCRIPTORS", "SIDE_NAMES", "bone_label",
-           "bone_sides_as_written", "ordered_bones", "ordered_sides", "side_label"]
+           "bone_sides_as_written", "ordered_bones", "ordered_sides", "row_label",
+           "row_labels", "side_label"]
 
 #: Bone codes of the wrist database, in the order of the paper's tables, with table labels.
 BONE_NAMES = {code: name.capitalize() for code, name in ALL_BONES.items()}
@@ -90,3 +95,19 @@ def bone_sides_as_written(pairs, present) -> tuple[tuple[str, str], ...]:
         closest = [p for p in matches if p[1] == given[1]] + matches
         written.append(given if given in present or not closest else closest[0])
     return tuple(dict.fromkeys(written))
+
+
+def row_label(table: pd.DataFrame, position: int) -> str:
+    """A mesh table's row as messages name it: its ``path``, else its ``mesh`` when that is
+    a file name, else ``"row i"`` with ``i`` its index label (an in-memory mesh)."""
+    given = table["path"].iat[position] if "path" in table.columns else None
+    if not isinstance(given, (str, os.PathLike)):
+        given = table["mesh"].iat[position]
+    if isinstance(given, (str, os.PathLike)):
+        return os.fspath(given)
+    return f"row {table.index[position]}"
+
+
+def row_labels(table: pd.DataFrame) -> list[str]:
+    """:func:`row_label` of every row, in order."""
+    return [row_label(table, i) for i in range(len(table))]

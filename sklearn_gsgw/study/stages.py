@@ -49,6 +49,7 @@ from .group_tests import (
 from .identity import duplicate_mesh_notes, input_digests
 from .maps import check_map_choice
 from .mesh_qc import mesh_qc_table
+from .names import row_label, row_labels
 from .parameters import StudySettings
 from .result import SKIPPED_COLUMNS
 from .sensitivity import (
@@ -181,24 +182,17 @@ class Solved:
 
 
 def _tasks(table: pd.DataFrame) -> list[MeshTask]:
-    labels = [_mesh_label(table, i) for i in range(len(table))]
+    labels = row_labels(table)
     mirror = (table[MIRRORED].to_numpy(dtype=bool) if MIRRORED in table.columns
               else np.zeros(len(table), dtype=bool))
     return [MeshTask(i, item, label, bool(m)) for i, (item, label, m)
             in enumerate(zip(table["mesh"], labels, mirror, strict=True))]
 
 
-def _mesh_label(table: pd.DataFrame, i: int) -> str:
-    if "path" in table.columns and isinstance(table["path"].iat[i], str):
-        return table["path"].iat[i]
-    mesh = table["mesh"].iat[i]
-    return str(mesh) if isinstance(mesh, str) else f"row {i}"
-
-
 def _skipped_table(table: pd.DataFrame, errors) -> pd.DataFrame:
     rows = [i for i, error in enumerate(errors) if error is not None]
     side = table[ORIGINAL_SIDE] if ORIGINAL_SIDE in table.columns else table["side"]
-    return pd.DataFrame({"path": [_mesh_label(table, i) for i in rows],
+    return pd.DataFrame({"path": [row_label(table, i) for i in rows],
                          "subject": table["subject"].iloc[rows].astype(str).to_list(),
                          "bone": table["bone"].iloc[rows].to_list(),
                          "side": side.iloc[rows].to_list(),
