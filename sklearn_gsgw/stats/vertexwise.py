@@ -446,4 +446,4 @@ def _effects(d, codes, classes, design):
         return coefficients[1], None
     pairs = list(combinations(range(g), 2))
     effect = np.stack([coefficients[b] - coefficients[a] for a, b in pairs])
-    return effect, [(classes[a], classes[b]) for a, b in pairs]
+    return effect, [tuple(classes[[a, b]].tolist()) for a, b in pairs]

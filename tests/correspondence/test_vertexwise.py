@@ -121,6 +121,7 @@ def test_three_groups_give_f_and_pairwise_effects():
     f = scipy.stats.f_oneway(d[y == "a"], d[y == "b"], d[y == "c"], axis=0).statistic
     np.testing.assert_allclose(test.statistic_, f, rtol=1e-10)
     assert test.pairs_ == [("a", "b"), ("a", "c"), ("b", "c")]
+    assert {type(label) for pair in test.pairs_ for label in pair} == {str}  # not np.str_
     means = {g: d[y == g].mean(axis=0) for g in "abc"}
     np.testing.assert_allclose(test.effect_[2], means["c"] - means["b"], atol=1e-12)
 
