@@ -14,6 +14,8 @@ from __future__ import annotations
 import sys
 import time
 
+import pandas as pd
+
 from .. import study
 from ..study.aborts import StudyAbortedError
 from ..study.console import (
@@ -98,13 +100,19 @@ def _cohort_line(table, unmatched: str = "") -> str:
     return f"{meshes} ({what}){left_out}; computing the spectra, then the tests"
 
 
+def _pvalue_cells(table: pd.DataFrame) -> pd.DataFrame:
+    """One column per descriptor, each cell its tests' p-values joined, as in the title
+    (``"8.4e-04 / 0.005"`` for MANOVA p / permutation p)."""
+    descriptors = dict.fromkeys(table.columns.get_level_values(0))
+    return pd.DataFrame({d: [" / ".join(map(format_pvalue, row)) for row in table[d].to_numpy()]
+                         for d in descriptors}, index=table.index)
+
+
 def _print_summary(result, files) -> None:
     for side, table in result.tables.items():
         tests = " / ".join(dict.fromkeys(table.columns.get_level_values(1)))
         say(f"\n{side_label(side)} ({tests})")
-        shown = table.map(format_pvalue)
-        shown.columns = [f"{d} {t.split()[0]}" for d, t in table.columns]
-        say(shown.to_string())
+        say(_pvalue_cells(table).to_string())
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in files.timings.items())
     say(f"\ntimings: {timing}")
     line = maps_line(result, files["report.html"].parent / "maps")

@@ -224,4 +224,7 @@ def test_demo_quick_writes_the_full_report(tmp_path, capsys):
     assert len(results) == 2 * 9 * 4
     assert set(results["descriptor"]) == {"gsgw", "gps", "gsgw_unit_area", "gsgw_normalized"}
     assert "Right wrist" in stdout and "Left wrist" in stdout and "timings:" in stdout
+    capitate = [line for line in stdout.splitlines() if line.startswith("Capitate")]
+    assert len(capitate) == 2  # one row per side: 4 descriptors, MANOVA p / permutation p
+    assert all(line.count(" / ") == 4 and len(line) < 100 for line in capitate)
     assert "%" in err or "it/s" in err or "mesh" in err  # tqdm progress bars go to stderr
