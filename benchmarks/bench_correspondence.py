@@ -55,7 +55,7 @@ from scipy.stats import spearmanr
 from threadpoolctl import threadpool_limits
 
 from sklearn_gsgw.correspondence import BoneCorrespondence
-from sklearn_gsgw.correspondence._geometry import closest_points, face_areas, vertex_areas
+from sklearn_gsgw.correspondence._geometry import closest_points
 from sklearn_gsgw.datasets import (
     CARPAL_BONES,
     CarpalSurface,
@@ -64,6 +64,7 @@ from sklearn_gsgw.datasets import (
     make_sphere,
 )
 from sklearn_gsgw.mesh import TriMesh
+from sklearn_gsgw.mesh.geometry import face_areas, vertex_areas
 from sklearn_gsgw.procrustes import similarity_procrustes
 from sklearn_gsgw.spectrum import compute_spectrum
 from sklearn_gsgw.stats import VertexwiseGroupTest

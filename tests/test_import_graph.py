@@ -86,6 +86,43 @@ def test_the_graph_in_the_architecture_page_is_current(tool, graph):
         "python ci/module_graph.py --write")
 
 
+#: Imports of another unit's private module that are known and not yet moved: the study's
+#: bone and side names come from the cohort generator's table of names.
+KNOWN_PRIVATE_IMPORTS = frozenset({
+    ("sklearn_gsgw.study.names", "sklearn_gsgw.datasets._names"),
+    ("sklearn_gsgw.study.table_checks", "sklearn_gsgw.datasets._names"),
+})
+
+
+def _private(module: str) -> bool:
+    """A module private to its subpackage: below the package's top level, with a part
+    that starts with one underscore (``sklearn_gsgw.mesh._geometry``)."""
+    return any(part.startswith("_") and not part.startswith("__")
+               for part in module.split(".")[2:])
+
+
+def test_private_modules_are_imported_only_inside_their_unit(graph):
+    """What several units share lives in a public module of the lowest of them (the
+    surface geometry in ``mesh.geometry``), not in another unit's private module."""
+    found = {(imp.source, imp.target): graph.where(imp) for imp in graph.imports
+             if imp.internal and _private(imp.target)
+             and graph.unit_of(imp.source) != graph.unit_of(imp.target)}
+    new = [f"{where}: {source} imports {target}"
+           for (source, target), where in sorted(found.items())
+           if (source, target) not in KNOWN_PRIVATE_IMPORTS]
+    assert not new, (f"{len(new)} import(s) of another unit's private module; import a "
+                     f"public module, or make the shared code one:\n{_listing(new)}")
+
+
+def test_the_statistics_need_nothing_of_the_correspondence(graph):
+    """The vertex-wise statistics take corresponding points, however they were found: the
+    geometry they need (areas, normals of the mean shape) is the mesh layer's."""
+    used = [f"{graph.where(imp)}: {source} runs {target}"
+            for source, targets in graph.edges.items() if graph.unit_of(source) == "stats"
+            for target, imp in targets.items() if graph.unit_of(target) == "correspondence"]
+    assert not used, f"the statistics import the correspondence:\n{_listing(used)}"
+
+
 def test_the_layers_name_each_unit_once(tool):
     units = [unit for _, layer in tool.LAYERS for unit in layer]
     assert len(units) == len(set(units))

@@ -10,7 +10,7 @@ template-subject map), ``qc``, ``template`` (given, medoid, mean), ``estimator``
 is in ``docs/correspondence.md``.
 """
 
-from ._geometry import mirror_mesh
+from ..mesh.geometry import mirror_mesh
 from .estimator import BoneCorrespondence, CorrespondenceWarning
 
 __all__ = ["BoneCorrespondence", "CorrespondenceWarning", "mirror_mesh"]

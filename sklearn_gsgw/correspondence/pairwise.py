@@ -44,8 +44,9 @@ from functools import cached_property
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..mesh.geometry import vertex_areas, vertex_normals
 from . import rigid
-from ._geometry import closest_points, vertex_areas, vertex_normals
+from ._geometry import closest_points
 
 #: Samples per surface for screening the starts, for the coarse fits, and for the polish.
 SCREEN_SAMPLES = 150

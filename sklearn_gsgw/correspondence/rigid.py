@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from ..mesh.geometry import principal_axes
 from ..procrustes import Similarity, similarity_procrustes
 
 __all__ = ["align", "similarity_icp", "similarity_icp_many", "similarity_icp_plane",
@@ -286,16 +287,6 @@ def similarity_icp_plane_many(source, source_normals, source_weights, target,
         for k, fit in zip(last, final, strict=True):
             fits[k] = Fit(fits[k].transform, fit.residual)
     return fits
-
-
-def principal_axes(points: np.ndarray) -> np.ndarray:
-    """Principal axes of a point set (columns, decreasing variance), a proper rotation."""
-    centred = points - points.mean(axis=0)
-    _, vectors = np.linalg.eigh(centred.T @ centred)
-    axes = vectors[:, ::-1]
-    if np.linalg.det(axes) < 0:
-        axes[:, 2] *= -1.0
-    return axes
 
 
 def frame_starts(angle: float) -> list[np.ndarray]:

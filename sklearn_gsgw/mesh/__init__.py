@@ -11,6 +11,9 @@ point), ``_topology`` (half-edges, fans, orientation, components), ``_surface``
 ``_check``. The value itself lives in :mod:`sklearn_gsgw._trimesh`, which imports
 nothing, so that the readers in :mod:`sklearn_gsgw.io` build meshes without importing
 the checks (which coerce their input through io).
+
+The public module ``geometry`` holds the surface geometry the layers above share (areas,
+signed volume, normals, principal axes, :func:`mirror_mesh`).
 """
 
 from .._trimesh import TriMesh
@@ -22,6 +25,15 @@ from ._report import MeshProblem, MeshReport
 from ._surface import enclosed_volume
 from ._topology import duplicate_face_mask
 from ._validate import validate_mesh
+from .geometry import (
+    face_areas,
+    face_normals,
+    mirror_mesh,
+    principal_axes,
+    signed_volume,
+    vertex_areas,
+    vertex_normals,
+)
 
 __all__ = [
     "MeshProblem",
@@ -29,8 +41,15 @@ __all__ = [
     "TriMesh",
     "check_mesh",
     "enclosed_volume",
+    "face_areas",
+    "face_normals",
+    "mirror_mesh",
+    "principal_axes",
     "repair_mesh",
+    "signed_volume",
     "validate_mesh",
+    "vertex_areas",
+    "vertex_normals",
 ]
 
 # names other modules of the package import

@@ -49,8 +49,8 @@ from sklearn.base import BaseEstimator
 from .._messages import listing
 from .._params import Interval, Options, check_params
 from .._warnings import warn
-from ..correspondence._geometry import vertex_areas, vertex_normals
 from ..io import as_mesh
+from ..mesh.geometry import vertex_areas, vertex_normals
 from ..procrustes import centroid_size, generalized_procrustes
 from . import clusters
 from .design import build_design, check_groups, check_same_index, encode_covariates

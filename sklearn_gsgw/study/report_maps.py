@@ -18,7 +18,6 @@ import html
 
 import numpy as np
 
-from ..correspondence._geometry import vertex_areas
 from ..correspondence.qc import (
     MAX_AMBIGUITY,
     MAX_POSE_DEVIATION,
@@ -26,6 +25,7 @@ from ..correspondence.qc import (
     MIN_COVERAGE,
     SCALE_RANGE,
 )
+from ..mesh.geometry import vertex_areas
 from .map_figures import format_significant_share, plot_effect_maps, plot_shape_modes
 from .map_files import map_stem
 from .map_view import PLOTLY_HINT, effect_views_html, plotly_available

@@ -16,9 +16,9 @@ from functools import partial
 
 from .._cache import mesh_digest
 from .._parallel import WorkerDiedError, parallel_map
-from ..correspondence import mirror_mesh
 from ..io import as_mesh, load_mesh
 from ..mesh import TriMesh
+from ..mesh.geometry import mirror_mesh
 from ..spectrum import LBOSpectrum
 from ..spectrum.job import _spectrum_of_item
 from ..spectrum.operators import _smallest_angle

@@ -22,15 +22,10 @@ from sklearn_gsgw.correspondence import (
     qc,
     rigid,
 )
-from sklearn_gsgw.correspondence._geometry import (
-    boundary_edges,
-    closest_points,
-    decimate,
-    signed_volume,
-    vertex_areas,
-)
+from sklearn_gsgw.correspondence._geometry import boundary_edges, closest_points, decimate
 from sklearn_gsgw.datasets import make_carpal_cohort, make_icosphere
 from sklearn_gsgw.mesh import TriMesh
+from sklearn_gsgw.mesh.geometry import signed_volume, vertex_areas, vertex_normals
 from sklearn_gsgw.procrustes import Similarity, similarity_procrustes
 
 
@@ -190,8 +185,6 @@ def test_point_to_plane_polish_converges_to_the_same_pose_from_different_starts(
     template, subject = bones[0][0], bones[0][2]
     V, W = np.asarray(template.vertices), np.asarray(subject.vertices)
     a, b = vertex_areas(V, np.asarray(template.faces)), vertex_areas(W, np.asarray(subject.faces))
-    from sklearn_gsgw.correspondence._geometry import vertex_normals
-
     NV, NW = vertex_normals(V, np.asarray(template.faces)), vertex_normals(W, subject.faces)
     trees = (cKDTree(V), cKDTree(W))
     poses = []

@@ -25,9 +25,9 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import spearmanr
 
 from sklearn_gsgw.correspondence import BoneCorrespondence
-from sklearn_gsgw.correspondence._geometry import face_areas
 from sklearn_gsgw.datasets import carpal_shape_effect, make_carpal_cohort, make_sphere
 from sklearn_gsgw.mesh import TriMesh
+from sklearn_gsgw.mesh.geometry import face_areas
 from sklearn_gsgw.stats import VertexwiseGroupTest
 
 pytestmark = pytest.mark.slow

@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sklearn_gsgw.correspondence._geometry import vertex_normals
 from sklearn_gsgw.datasets import (
     CarpalSurface,
     carpal_shape_effect,
     make_carpal_cohort,
     make_sphere,
 )
+from sklearn_gsgw.mesh.geometry import vertex_normals
 
 
 def test_truth_column_is_optional_and_reproduces_every_mesh():

@@ -19,6 +19,7 @@ from sklearn_gsgw.datasets import (
     make_icosphere,
     make_sphere,
 )
+from sklearn_gsgw.mesh.geometry import vertex_areas
 from sklearn_gsgw.procrustes import generalized_procrustes
 from sklearn_gsgw.stats import VertexwiseGroupTest
 
@@ -237,8 +238,6 @@ def _naive_clusters(t, threshold, faces):
 
 
 def test_cluster_correction_matches_a_naive_enumeration():
-    from sklearn_gsgw.correspondence._geometry import vertex_areas
-
     Y, y, sphere = _shapes(6, effect=0.4, seed=5)
     test = VertexwiseGroupTest(correction="cluster", cluster_threshold=2.0,
                                alpha_warning=False).fit(Y, y, template=sphere)
@@ -291,8 +290,6 @@ def _naive_tfce(t, faces, areas, step):
 
 
 def test_tfce_matches_a_naive_enumeration():
-    from sklearn_gsgw.correspondence._geometry import vertex_areas
-
     Y, y, sphere = _shapes(6, effect=0.4, seed=6)
     test = VertexwiseGroupTest(correction="tfce", tfce_step=0.25, alpha_warning=False).fit(
         Y, y, template=sphere)

@@ -7,7 +7,7 @@ import pytest
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 
-from sklearn_gsgw.correspondence._geometry import vertex_areas
+from sklearn_gsgw.mesh.geometry import vertex_areas
 from sklearn_gsgw.shape_model import ShapeModel
 from sklearn_gsgw.study.map_figures import (
     VIEWS,
