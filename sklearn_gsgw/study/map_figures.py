@@ -19,17 +19,9 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from .map_projection import (
-    VIEWS,
-    _camera,
-    _draw,
-    _extent,
-    _face_normals,
-    _outline,
-    _principal_axes,
-    _vertex_normals,
-    principal_frame,
-)
+from ..mesh.geometry import face_normals, principal_axes, vertex_normals
+from .map_projection import VIEWS, _camera, _draw, _extent, principal_frame
+from .map_surface import area_share, outline, vertex_field, vertex_region
 from .plotting import _new_figure, _wrapped
 
 __all__ = ["VIEWS", "format_significant_share", "plot_effect_map", "plot_effect_maps",
@@ -104,16 +96,6 @@ def format_significant_share(area_share: float, n_vertices: int) -> str:
     return f"{percent} ({count})"
 
 
-def _field(V, values, name: str) -> np.ndarray:
-    values = np.asarray(values, dtype=np.float64)
-    if values.shape != (len(V),):
-        raise ValueError(f"{name} must have shape ({len(V)},), got {values.shape}")
-    if not np.isfinite(values).all():
-        raise ValueError(f"{name} has {np.count_nonzero(~np.isfinite(values))} NaN or "
-                         f"infinite values: give a finite value at every vertex")
-    return values
-
-
 def _colour_range(fields, limit) -> float:
     """``limit``, or the largest ``|value|`` over ``fields`` (1 when all are 0)."""
     if limit is None:
@@ -146,7 +128,9 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
         The mean bone (e.g. ``VertexwiseGroupTest.mean_shape_``).
     faces : ndarray of shape (f, 3)
     effect : ndarray of shape (m,)
-        The field (e.g. ``effect_``: the group difference of the normal displacement).
+        The field (e.g. ``effect_``: the group difference of the normal displacement),
+        finite at every vertex: a NaN or infinite value is refused (ValueError), as by
+        the interactive view; a vertex without a value cannot be coloured.
     significant : ndarray of bool, shape (m,), optional
         Vertices to outline (``pvalue_corrected_ < alpha``): the black line is the boundary
         of that set, drawn through the midpoints of the edges it cuts; the colour bar
@@ -218,12 +202,10 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     """
     V = principal_frame(np.asarray(vertices, dtype=np.float64))
     F = np.asarray(faces, dtype=np.int64)
-    values = _field(V, effect, "effect")
+    values = vertex_field(effect, len(V), "effect")
     limit = _colour_range([values], limit)
     norm, cmap = Normalize(-limit, limit), colormaps["RdBu_r"]
-    inside = None if significant is None else np.asarray(significant, dtype=bool)
-    if inside is not None and inside.shape != (len(V),):
-        raise ValueError(f"significant must have shape ({len(V)},), got {inside.shape}")
+    inside = vertex_region(significant, len(V), "significant")
     cameras = [_camera(view) for view in views]
     extent = _extent([V], cameras)
     rows, columns = _grid(len(cameras))
@@ -232,15 +214,15 @@ def plot_effect_map(vertices, faces, effect, *, significant=None, title=None,
     # the colour bar in a column of its own: laid out once, not once per panel it spans
     grid = figure.add_gridspec(rows, columns + 1, width_ratios=[1.0] * columns + [0.05])
     axes = [figure.add_subplot(grid[k // columns, k % columns]) for k in range(len(cameras))]
-    normals, colours = _face_normals(V, F), cmap(norm(values[F].mean(axis=1)))
-    outline = (_outline(V, F, inside) if inside is not None and inside.any()
-               and not inside.all() else None)
+    normals, colours = face_normals(V, F), cmap(norm(values[F].mean(axis=1)))
+    region = (outline(V, F, inside) if inside is not None and inside.any()
+              and not inside.all() else None)
     for ax, camera in zip(axes, cameras, strict=True):
-        _draw(ax, V, F, colours, normals, camera, extent, outline)
+        _draw(ax, V, F, colours, normals, camera, extent, region)
     bar = figure.colorbar(ScalarMappable(norm, cmap), cax=figure.add_subplot(grid[:, -1]))
     bar.set_label(f"{label} ({units})")
     if inside is not None:
-        percent, count = _share_parts(_area_share(V, F, inside), inside.sum())
+        percent, count = _share_parts(area_share(V, F, inside), inside.sum())
         bar.ax.set_xlabel(f"outlined:\n{percent} of\nthe surface\n({count})", fontsize=8)
     if title:
         figure.suptitle(_wrapped(title, 90))
@@ -313,7 +295,8 @@ def plot_effect_maps(vertices, faces, effects, *, significant=None, title=None,
     if not named:
         raise ValueError("effects is empty: give at least one (name, field) pair")
     V = np.asarray(vertices, dtype=np.float64)
-    fields = [(str(name), _field(V, values, f"effects[{name!r}]")) for name, values in named]
+    fields = [(str(name), vertex_field(values, len(V), f"effects[{name!r}]"))
+              for name, values in named]
     given = limit is not None
     limit = _colour_range([values for _, values in fields], limit)
     common = dict(significant=significant, units=units, limit=limit, views=views)
@@ -390,9 +373,9 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
     modes = [k for k in modes if k < model.n_components_]
     shapes = [model.mode_shapes(k, sd=(-sd, 0.0, sd)) for k in modes]
     mean = shapes[0][1]
-    centre, rotation = _principal_axes(mean)
+    centre, rotation = mean.mean(axis=0), principal_axes(mean)
     frame = (mean - centre) @ rotation
-    normals = _vertex_normals(frame, F)
+    normals = vertex_normals(frame, F)
     turned = [[(s - centre) @ rotation for s in row] for row in shapes]
     fields = [[np.einsum("ij,ij->i", s - frame, normals) for s in row] for row in turned]
     limit = max(float(np.abs(np.asarray(fields)).max()), 1e-12)
@@ -406,7 +389,7 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
         ratio = 100.0 * model.explained_variance_ratio_[k]
         for c, (shape, field) in enumerate(zip(turned[r], fields[r], strict=True)):
             ax = figure.add_subplot(grid[r, c])
-            _draw(ax, shape, F, cmap(norm(field[F].mean(axis=1))), _face_normals(shape, F),
+            _draw(ax, shape, F, cmap(norm(field[F].mean(axis=1))), face_normals(shape, F),
                   camera, extent)
             step = ("mean" if c == 1 else f"mean {'-+'[c // 2]} {sd:g} SD")
             ax.set_title(f"mode {k + 1} ({ratio:.0f} %): {step}", fontsize=9)
@@ -415,12 +398,3 @@ def plot_shape_modes(model, faces, *, modes: Sequence[int] = (0, 1), sd: float =
     if title:
         figure.suptitle(_wrapped(title, 90))
     return figure
-
-
-def _area_share(V, F, inside) -> float:
-    """The share of the surface area held by the vertices ``inside`` (each vertex a third
-    of the area of its triangles)."""
-    areas = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
-    vertex = np.bincount(F.ravel(), weights=np.repeat(areas, 3), minlength=len(V))
-    return float(vertex[inside].sum() / vertex.sum())
-

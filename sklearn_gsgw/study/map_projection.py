@@ -18,6 +18,8 @@ import numpy as np
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.patheffects import Normal, Stroke
 
+from ..mesh.geometry import principal_axes
+
 __all__ = ["VIEWS", "principal_frame"]
 
 #: (elevation, azimuth, roll, title) of the six views, in degrees, in the bone's principal
@@ -35,20 +37,9 @@ _LIGHT_OFFSET = np.tan(np.radians(25.0))
 _HALO = (Stroke(linewidth=2.8, foreground="white"), Normal())  # the outline on dark colours
 
 
-def _principal_axes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centroid (3,) and principal axes (3, 3, columns: longest first, proper)."""
-    centre = vertices.mean(axis=0)
-    centred = vertices - centre
-    _, axes = np.linalg.eigh(centred.T @ centred)
-    axes = axes[:, ::-1]
-    if np.linalg.det(axes) < 0:
-        axes[:, 2] *= -1.0
-    return centre, axes
-
-
 def principal_frame(vertices: np.ndarray) -> np.ndarray:
     """The vertices centred and turned into their principal axes (x longest, z shortest,
-    a proper rotation), shape (m, 3).
+    a proper rotation: :func:`~sklearn_gsgw.mesh.geometry.principal_axes`), shape (m, 3).
 
     Examples
     --------
@@ -73,8 +64,7 @@ def principal_frame(vertices: np.ndarray) -> np.ndarray:
     >>> bool(np.allclose(*distances))
     True
     """
-    centre, axes = _principal_axes(vertices)
-    return (vertices - centre) @ axes
+    return (vertices - vertices.mean(axis=0)) @ principal_axes(vertices)
 
 
 def _camera(view) -> tuple[np.ndarray, np.ndarray, str]:
@@ -90,24 +80,6 @@ def _camera(view) -> tuple[np.ndarray, np.ndarray, str]:
     right = np.cross(up, toward)
     screen = np.array([np.cos(r) * right - np.sin(r) * up, np.sin(r) * right + np.cos(r) * up])
     return screen, toward, str(title)
-
-
-def _face_normals(V, F):
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
-    return -n if volume < 0 else n
-
-
-def _outline(V, F, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Segments (k, 2, 3) of the boundary of the vertex set ``inside``: in each triangle
-    with vertices on both sides, the line between the midpoints of its two cut edges; and
-    the triangle of each segment."""
-    flags = inside[F]
-    mixed = np.flatnonzero(flags.any(axis=1) & ~flags.all(axis=1))
-    cut = flags[mixed] != np.roll(flags[mixed], -1, axis=1)  # edge k: vertex k to k + 1
-    ends = (V[F[mixed]] + V[np.roll(F[mixed], -1, axis=1)]) / 2  # (k, 3, 3) edge midpoints
-    return ends[cut].reshape(-1, 2, 3), mixed
 
 
 def _extent(Vs, cameras) -> np.ndarray:
@@ -146,13 +118,3 @@ def _draw(ax, V, F, colours, normals, camera, extent, outline=None):
     ax.set_yticks([])
     ax.set_axis_off()
     ax.set_title(title, fontsize=9, y=1.0)  # placed: no tick labels to clear
-
-
-def _vertex_normals(V, F):
-    normals = np.zeros_like(V)
-    face = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    for k in range(3):
-        np.add.at(normals, F[:, k], face)
-    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    volume = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum()
-    return -normals if volume < 0 else normals

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .map_surface import outline_xyz, vertex_field, vertex_region
+
 __all__ = ["PLOTLY_HINT", "effect_view_html", "effect_views_html", "plotly_available"]
 
 PLOTLY_HINT = "pip install plotly  (or: pip install 'sklearn-gsgw[maps]')"
@@ -25,19 +27,6 @@ def plotly_available() -> bool:
     return True
 
 
-def _outline_xyz(V, F, inside):
-    """x, y, z of the boundary segments of the vertex set ``inside``, separated by None."""
-    flags = inside[F]
-    mixed = np.flatnonzero(flags.any(axis=1) & ~flags.all(axis=1))
-    xyz = [[], [], []]
-    for f in mixed:
-        ends = [(V[F[f, k]] + V[F[f, (k + 1) % 3]]) / 2 for k in range(3)
-                if flags[f, k] != flags[f, (k + 1) % 3]]
-        for axis in range(3):
-            xyz[axis].extend([ends[0][axis], ends[1][axis], None])
-    return xyz
-
-
 def _traces(go, V, F, values, inside, units, label, visible=True) -> list:
     """The Mesh3d of one field (a diverging colour scale, symmetric range) and the outline
     of the vertex set ``inside`` (no line when it is None, empty or everything)."""
@@ -49,20 +38,19 @@ def _traces(go, V, F, values, inside, units, label, visible=True) -> list:
         lighting={"ambient": 0.45, "diffuse": 0.7, "specular": 0.1}, visible=visible,
         hovertemplate=f"{label} %{{intensity:.3f}} {units}<extra></extra>", name=label)]
     if inside is not None and inside.any() and not inside.all():
-        x, y, z = _outline_xyz(V, F, inside)
+        x, y, z = outline_xyz(V, F, inside)
         traces.append(go.Scatter3d(x=x, y=y, z=z, mode="lines", hoverinfo="skip",
                                    line={"color": "black", "width": 4}, visible=visible,
                                    name="significant region"))
     return traces
 
 
-def _field(vertices, faces, effect, where: str):
+def _field(vertices, faces, effect, significant, where: str):
+    """The arrays of one map, checked as the static figure checks them."""
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
-    values = np.asarray(effect, dtype=np.float64)
-    if values.shape != (len(V),):
-        raise ValueError(f"{where}effect must have shape ({len(V)},), got {values.shape}")
-    return V, F, values
+    values = vertex_field(effect, len(V), f"{where}effect")
+    return V, F, values, vertex_region(significant, len(V), f"{where}significant")
 
 
 def _html(go, pio, traces, title, menus, include_plotlyjs, div_id) -> str:
@@ -85,7 +73,9 @@ def effect_view_html(vertices, faces, effect, *, significant=None, title: str = 
     vertices : ndarray of shape (m, 3)
     faces : ndarray of shape (f, 3)
     effect : ndarray of shape (m,)
-        Coloured with a diverging scale centred at 0 (``RdBu_r``, symmetric range).
+        Coloured with a diverging scale centred at 0 (``RdBu_r``, symmetric range);
+        finite at every vertex (a NaN or infinite value is refused, as by the static
+        figure).
     significant : ndarray of bool, shape (m,), optional
         Its boundary is drawn as a black line.
     title, units, label : str
@@ -126,13 +116,12 @@ def effect_view_html(vertices, faces, effect, *, significant=None, title: str = 
     ...                  and '"name":"significant region"' in html)
     True
     """
+    V, F, values, inside = _field(vertices, faces, effect, significant, "")
     try:
         import plotly.graph_objects as go
         import plotly.io as pio
     except ImportError:
         return None
-    V, F, values = _field(vertices, faces, effect, "")
-    inside = None if significant is None else np.asarray(significant, dtype=bool)
     return _html(go, pio, _traces(go, V, F, values, inside, units, label), title, None,
                  include_plotlyjs, div_id)
 
@@ -149,7 +138,7 @@ def effect_views_html(views, *, units: str = "mm", include_plotlyjs=True,
     ----------
     views : sequence of dict
         Each with ``label`` (its entry in the menu), ``title``, ``vertices`` (m, 3),
-        ``faces`` (f, 3), ``effect`` (m,), and optionally ``significant`` (bool (m,))
+        ``faces`` (f, 3), ``effect`` (m, finite), and optionally ``significant`` (bool (m,))
         and ``quantity`` (the colour bar reads ``"<quantity> (<units>)"``; default
         ``"effect"``).
     units : str, default="mm"
@@ -183,20 +172,18 @@ def effect_views_html(views, *, units: str = "mm", include_plotlyjs=True,
     ...                  '"label":"form"' in html) == (2, 2, True)
     True
     """
+    views = list(views)
+    if not views:
+        raise ValueError("views is empty: give at least one map")
+    maps = [_field(view["vertices"], view["faces"], view["effect"], view.get("significant"),
+                   f"views[{k}]: ") for k, view in enumerate(views)]
     try:
         import plotly.graph_objects as go
         import plotly.io as pio
     except ImportError:
         return None
-    views = list(views)
-    if not views:
-        raise ValueError("views is empty: give at least one map")
     traces, owner = [], []
-    for k, view in enumerate(views):
-        V, F, values = _field(view["vertices"], view["faces"], view["effect"],
-                              f"views[{k}]: ")
-        inside = view.get("significant")
-        inside = None if inside is None else np.asarray(inside, dtype=bool)
+    for k, (view, (V, F, values, inside)) in enumerate(zip(views, maps, strict=True)):
         made = _traces(go, V - V.mean(axis=0), F, values, inside, units,
                        view.get("quantity", "effect"), visible=k == 0)
         traces += made

@@ -25,9 +25,9 @@ from ..correspondence.qc import (
     MIN_COVERAGE,
     SCALE_RANGE,
 )
-from ..mesh.geometry import vertex_areas
 from .map_figures import format_significant_share, plot_effect_maps, plot_shape_modes
 from .map_files import map_stem
+from .map_surface import area_share
 from .map_view import PLOTLY_HINT, effect_views_html, plotly_available
 from .maps import BoneSideMap, group_split
 from .names import bone_label, side_label
@@ -52,11 +52,6 @@ def _contrasts(m: BoneSideMap) -> list:
     return [(f"{b} - {a}", row) for (a, b), row in zip(m.pairs, m.effect, strict=True)]
 
 
-def _significant_share(m: BoneSideMap) -> float:
-    areas = vertex_areas(m.vertices, m.faces)
-    return float(areas[m.significant].sum() / areas.sum())
-
-
 def _test_text(m: BoneSideMap) -> str:
     how = (f"all {m.n_permutations:,} relabelings" if m.exact
            else f"{m.n_permutations:,} permutations")
@@ -73,7 +68,8 @@ def _names(m: BoneSideMap) -> tuple[str, str]:
 
 
 def _share_text(m: BoneSideMap) -> str:
-    return format_significant_share(_significant_share(m), int(m.significant.sum()))
+    return format_significant_share(area_share(m.vertices, m.faces, m.significant),
+                                    int(m.significant.sum()))
 
 
 def _shared_range_text(m: BoneSideMap) -> str:

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from sklearn_gsgw.datasets import make_icosphere
+from sklearn_gsgw.study.map_figures import plot_effect_map
+from sklearn_gsgw.study.map_surface import outline, outline_xyz
 from sklearn_gsgw.study.map_view import effect_view_html, effect_views_html
 
 
@@ -46,3 +48,42 @@ def test_several_maps_share_one_view_with_a_menu(bone):
     assert '"visible":[true,true,false]' in html and '"visible":[false,false,true]' in html
     with pytest.raises(ValueError, match=r"views\[1\]: effect must have shape"):
         effect_views_html([views[0], {**views[1], "effect": effect[:5]}])
+
+
+@pytest.mark.parametrize("plotly", ["installed", "missing"])
+def test_a_nan_effect_is_refused_by_the_view_as_by_the_static_figure(bone, monkeypatch,
+                                                                      plotly):
+    """A vertex without a value cannot be coloured: both the view and the figure refuse it,
+    whether plotly is installed or not."""
+    if plotly == "installed":
+        pytest.importorskip("plotly")
+    else:
+        monkeypatch.setitem(sys.modules, "plotly", None)
+        monkeypatch.setitem(sys.modules, "plotly.graph_objects", None)
+    V, F, effect = bone
+    bad = np.where(np.arange(len(V)) == 7, np.nan, effect)
+    message = "effect has 1 NaN or infinite values: give a finite value at every vertex"
+    with pytest.raises(ValueError, match=f"^{message}"):
+        plot_effect_map(V, F, bad)
+    with pytest.raises(ValueError, match=f"^{message}"):
+        effect_view_html(V, F, bad)
+    views = [{"label": "a", "title": "a", "vertices": V, "faces": F, "effect": effect},
+             {"label": "b", "title": "b", "vertices": V, "faces": F, "effect": bad}]
+    with pytest.raises(ValueError, match=rf"^views\[1\]: {message}"):
+        effect_views_html(views)
+    with pytest.raises(ValueError, match=r"^significant must have shape \(642,\), got \(641,\)"):
+        effect_view_html(V, F, effect, significant=(effect > 0.5)[:-1])
+    with pytest.raises(ValueError, match=r"^views\[0\]: significant must have shape"):
+        effect_views_html([{**views[0], "significant": (effect > 0.5)[:-1]}])
+
+
+def test_the_views_outline_is_the_figures_outline_broken_after_each_segment(bone):
+    V, F, effect = bone
+    inside = effect > 0.5
+    segments, _ = outline(V, F, inside)
+    xyz = outline_xyz(V, F, inside)
+    assert [len(axis) for axis in xyz] == [3 * len(segments)] * 3 and len(segments) > 0
+    for axis, values in enumerate(xyz):
+        assert values[2::3] == [None] * len(segments)
+        np.testing.assert_array_equal(values[0::3], segments[:, 0, axis])
+        np.testing.assert_array_equal(values[1::3], segments[:, 1, axis])

@@ -17,7 +17,7 @@ from sklearn_gsgw.study.map_figures import (
     plot_shape_modes,
     principal_frame,
 )
-from sklearn_gsgw.study.map_projection import _outline
+from sklearn_gsgw.study.map_surface import area_share, outline
 from sklearn_gsgw.study.plotting import _new_figure, figure_to_png
 from tests.helpers.meshes import ellipsoid_bone, outward_face_normals, turned_capitate
 
@@ -55,7 +55,7 @@ def test_a_small_region_at_the_minus_x_end_is_outlined_whole_in_one_view(bone):
     far = np.zeros(len(V), dtype=bool)
     far[np.argsort(principal_frame(V)[:, 0])[:5]] = True  # 5 vertices at the -x end
     figure = plot_effect_map(V, F, effect, significant=far)
-    n_segments = len(_outline(V, F, far)[0])
+    n_segments = len(outline(V, F, far)[0])
     drawn = {title: _segments(ax) for title, ax in _panels(figure).items()}
     assert max(drawn.values()) == n_segments > 0  # the whole closed line in some view
     assert drawn["from -x (long axis)"] == n_segments and drawn["from +x (long axis)"] == 0
@@ -115,6 +115,24 @@ def test_effect_map_has_a_centred_colour_bar_in_mm_and_the_area_share(bone):
     assert round(share) != round(100 * np.mean(inside))  # the area, not the count
 
 
+def test_the_area_share_is_a_third_of_each_triangle_per_vertex_and_turns_with_the_bone(
+        capitate):
+    V, F = capitate
+    inside = principal_frame(V)[:, 0] > 0.3 * np.ptp(principal_frame(V)[:, 0])
+    held = total = 0.0
+    for a, b, c in F:  # each corner holds a third of its triangle
+        third = np.linalg.norm(np.cross(V[b] - V[a], V[c] - V[a])) / 6
+        held += third * np.count_nonzero(inside[[a, b, c]])
+        total += 3 * third
+    share = area_share(V, F, inside)
+    assert 0.05 < share < 0.5 and share == pytest.approx(held / total, rel=1e-12)
+    assert area_share(principal_frame(V), F, inside) == pytest.approx(share, rel=1e-12)
+    # the figure (drawn in the principal frame) says what the report says (input frame)
+    bar = plot_effect_map(V, F, V[:, 0], significant=inside).axes[-1]
+    percent, count = format_significant_share(share, int(inside.sum())).split(" (")
+    assert bar.get_xlabel() == f"outlined:\n{percent} of\nthe surface\n({count}"
+
+
 def test_a_region_on_the_far_side_of_a_view_is_outlined_in_the_other_views_only(bone):
     V, F, _ = bone
     P = principal_frame(V)
@@ -122,7 +140,7 @@ def test_a_region_on_the_far_side_of_a_view_is_outlined_in_the_other_views_only(
     drawn = {title: _segments(ax) for title, ax in
              _panels(plot_effect_map(V, F, P[:, 2], significant=far)).items()}
     assert drawn["from +z (short axis)"] == 0
-    assert drawn["from -z (short axis)"] == len(_outline(V, F, far)[0]) > 0
+    assert drawn["from -z (short axis)"] == len(outline(V, F, far)[0]) > 0
 
 
 def test_the_views_of_earlier_releases_still_draw_one_row(bone):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from mpl_toolkits.mplot3d import proj3d
 
-from sklearn_gsgw.study.map_projection import VIEWS, _camera, _outline, principal_frame
+from sklearn_gsgw.study.map_projection import VIEWS, _camera, principal_frame
+from sklearn_gsgw.study.map_surface import outline
 from sklearn_gsgw.study.plotting import _new_figure
 from tests.helpers.meshes import ellipsoid_bone, outward_face_normals, turned_capitate
 
@@ -59,7 +60,7 @@ def test_views_project_as_matplotlibs_orthographic_view_init(view):
 def test_outline_segments_cut_exactly_the_mixed_triangles(bone):
     V, F, effect = bone
     inside = effect > 0.5
-    segments, faces = _outline(V, F, inside)
+    segments, faces = outline(V, F, inside)
     mixed = inside[F].any(axis=1) & ~inside[F].all(axis=1)
     assert sorted(faces) == list(np.flatnonzero(mixed))
     assert segments.shape == (mixed.sum(), 2, 3)
