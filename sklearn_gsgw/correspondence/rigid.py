@@ -1,11 +1,13 @@
 """Similarity alignment: Procrustes (Umeyama), iterative closest points with scale, starts.
 
 A similarity ``x -> s R x + t`` (``s > 0``, ``R`` a proper rotation) maps the template onto
-a subject. :func:`similarity_procrustes` solves it for paired points in closed form;
-:func:`similarity_icp` alternates it with symmetric closest-point pairing (each template
-sample to its nearest subject vertex and each subject sample to its nearest transformed
-template sample, so that the scale cannot shrink into a part of the subject);
-:func:`align` runs it from several starting rotations and keeps the best fits.
+a subject. :func:`~sklearn_gsgw.procrustes.similarity_procrustes` solves it for paired
+points in closed form;
+:func:`similarity_icp_many` alternates it with symmetric closest-point pairing (each
+template sample to its nearest subject vertex and each subject sample to its nearest
+transformed template sample, so that the scale cannot shrink into a part of the subject),
+from several starts at once; :func:`align` runs it from several starting rotations and
+keeps the best fits; :func:`similarity_icp_plane_many` converges a fit point-to-plane.
 """
 
 from __future__ import annotations
@@ -17,10 +19,9 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from ..mesh.geometry import principal_axes
-from ..procrustes import Similarity, similarity_procrustes
+from ..procrustes import Similarity
 
-__all__ = ["align", "similarity_icp", "similarity_icp_many", "similarity_icp_plane",
-           "similarity_icp_plane_many"]
+__all__ = ["align", "similarity_icp_many", "similarity_icp_plane", "similarity_icp_plane_many"]
 
 
 @dataclass(frozen=True)
@@ -30,59 +31,6 @@ class Fit:
 
     transform: Similarity
     residual: float
-
-
-def similarity_icp(source: np.ndarray, source_weights: np.ndarray, target: np.ndarray,
-                   target_weights: np.ndarray, start: Similarity, *, trees=None,
-                   max_iter: int = 50, tol: float = 1e-5, scaling: bool = True) -> Fit:
-    """Symmetric, area-weighted point-to-point ICP with scale from ``start``.
-
-    Each iteration pairs every transformed ``source`` point with its nearest ``target``
-    point (weight: the source point's area) and every ``target`` point with its nearest
-    transformed ``source`` point (weight: the target point's area), and solves
-    :func:`similarity_procrustes` on all pairs. Each side's weights sum to one, so both
-    directions count equally whatever the resolutions, and the objective is
-
-    ``E = (sum_i a_i d(T x_i, Y)^2 + sum_j b_j d(y_j, T X)^2) / 2``;
-
-    the residual is ``sqrt(E)`` in target units. Both KD-trees stay fixed: the backward
-    pairs are found by mapping the targets into the source frame with ``T^-1`` (distances
-    there times the scale are the distances in the target frame). Stops when the residual
-    changes by less than ``tol`` relative.
-
-    Parameters
-    ----------
-    source : ndarray of shape (k, 3)
-        Template points; ``source_weights`` (k,) their areas.
-    target : ndarray of shape (l, 3)
-        Subject points; ``target_weights`` (l,) their areas.
-    start : Similarity
-    trees : (cKDTree, cKDTree), optional
-        The KD-trees of ``source`` and ``target``, when the caller has them.
-
-    Returns
-    -------
-    Fit
-    """
-    source_tree, target_tree = trees if trees is not None else (cKDTree(source),
-                                                               cKDTree(target))
-    a = source_weights / source_weights.sum()
-    b = target_weights / target_weights.sum()
-    weights = 0.5 * np.concatenate([a, b])
-    transform, previous, residual = start, np.inf, np.inf
-    for _ in range(max_iter):
-        forward_d, forward = target_tree.query(transform.apply(source))
-        pulled = ((target - transform.translation) @ transform.rotation) / transform.scale
-        backward_d, backward = source_tree.query(pulled)
-        residual = float(np.sqrt(0.5 * (a @ forward_d**2
-                                        + transform.scale**2 * (b @ backward_d**2))))
-        if abs(previous - residual) <= tol * residual:
-            break
-        previous = residual
-        X = np.concatenate([source, source[backward]])
-        Y = np.concatenate([target[forward], target])
-        transform = similarity_procrustes(X, Y, weights, scaling=scaling)
-    return Fit(transform, residual)
 
 
 def _moved_and_pulled(source, target, s, R, t):
@@ -116,19 +64,36 @@ def _procrustes_stack(X, Y, w, scaling: bool):
 def similarity_icp_many(source: np.ndarray, source_weights: np.ndarray, target: np.ndarray,
                         target_weights: np.ndarray, starts, *, trees, max_iter: int = 50,
                         tol: float = 1e-5, scaling: bool = True) -> list[Fit]:
-    """:func:`similarity_icp` from each of ``starts``, all advanced together.
+    """Symmetric, area-weighted point-to-point ICP with scale from each of ``starts``, all
+    advanced together.
 
-    The same iterations as :func:`similarity_icp` run from every start, but each
-    iteration pairs the points of all the starts still running in one KD-tree query per
-    direction and solves their Procrustes problems as one stack of 3 x 3 SVDs; a start
-    stops when its residual changes by less than ``tol`` relative.
+    Each iteration pairs every transformed ``source`` point with its nearest ``target``
+    point (weight: the source point's area) and every ``target`` point with its nearest
+    transformed ``source`` point (weight: the target point's area), and solves
+    :func:`~sklearn_gsgw.procrustes.similarity_procrustes` on all pairs. Each side's
+    weights sum to one, so both directions count equally whatever the resolutions, and
+    the objective is
+
+    ``E = (sum_i a_i d(T x_i, Y)^2 + sum_j b_j d(y_j, T X)^2) / 2``;
+
+    the residual is ``sqrt(E)`` in target units. Both KD-trees stay fixed: the backward
+    pairs are found by mapping the targets into the source frame with ``T^-1`` (distances
+    there times the scale are the distances in the target frame). The points of all the
+    starts still running are paired in one KD-tree query per direction and their
+    Procrustes problems solved as one stack of 3 x 3 SVDs; a start stops when its residual
+    changes by less than ``tol`` relative, or after ``max_iter`` iterations.
 
     Parameters
     ----------
-    source, source_weights, target, target_weights : as in :func:`similarity_icp`
+    source : ndarray of shape (k, 3)
+        Template points; ``source_weights`` (k,) their areas.
+    target : ndarray of shape (l, 3)
+        Subject points; ``target_weights`` (l,) their areas.
     starts : sequence of Similarity
     trees : (cKDTree, cKDTree)
         The KD-trees of ``source`` and ``target``.
+    scaling : bool, default=True
+        False: each update is a rigid motion (scale 1).
 
     Returns
     -------
@@ -206,7 +171,7 @@ def similarity_icp_plane(source, source_normals, source_weights, target, target_
     size) is below ``tol``: once the nearest neighbours stop changing the steps fall
     quadratically, and while they switch back and forth the steps stay near the spacing
     of the samples, which ``tol = 1e-4`` of the radius is below. The residual returned
-    is the point-to-point one of :func:`similarity_icp` at the result.
+    is the point-to-point one of :func:`similarity_icp_many` at the result.
     """
     return similarity_icp_plane_many(source, source_normals, source_weights, target,
                                      target_normals, target_weights, [start], trees=trees,
@@ -325,7 +290,7 @@ def start_transform(rotation, source, source_weights, target, target_weights,
 
 def align(source, source_weights, target, target_weights, rotations, scale, *,
           scaling=True, max_iter=50, tol=1e-5, trees=None) -> list[Fit]:
-    """:func:`similarity_icp` from each starting rotation (centroids matched, the given
+    """:func:`similarity_icp_many` from each starting rotation (centroids matched, the given
     scale); the fits sorted by residual."""
     trees = (cKDTree(source), cKDTree(target)) if trees is None else trees
     starts = [start_transform(R, source, source_weights, target, target_weights, scale)
@@ -333,10 +298,3 @@ def align(source, source_weights, target, target_weights, rotations, scale, *,
     fits = similarity_icp_many(source, source_weights, target, target_weights, starts,
                                trees=trees, max_iter=max_iter, tol=tol, scaling=scaling)
     return sorted(fits, key=lambda fit: fit.residual)
-
-
-def distinct_second(fits: list[Fit], best: Fit, min_angle: float) -> Fit | None:
-    """The best fit whose rotation differs from ``best``'s by more than ``min_angle``
-    degrees (another pose, not the same one found twice), or None."""
-    others = [f for f in fits if f.transform.angle_to(best.transform) > min_angle]
-    return min(others, key=lambda f: f.residual) if others else None

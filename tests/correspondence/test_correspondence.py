@@ -27,6 +27,7 @@ from sklearn_gsgw.datasets import make_carpal_cohort, make_icosphere
 from sklearn_gsgw.mesh import TriMesh
 from sklearn_gsgw.mesh.geometry import signed_volume, vertex_areas, vertex_normals
 from sklearn_gsgw.procrustes import Similarity, similarity_procrustes
+from tests.helpers.icp import similarity_icp
 
 
 @pytest.fixture(scope="module")
@@ -123,8 +124,9 @@ def test_similarity_icp_reduces_the_residual_monotonically_to_a_fixed_point(bone
     V, W = np.asarray(template.vertices), np.asarray(subject.vertices)
     a, b = vertex_areas(V, np.asarray(template.faces)), vertex_areas(W, np.asarray(subject.faces))
     start = rigid.start_transform(np.eye(3), V, a, W, b, 1.0)
-    residuals = [rigid.similarity_icp(V, a, W, b, start, max_iter=k).residual
-                 for k in (1, 2, 5, 20)]
+    trees = (cKDTree(V), cKDTree(W))
+    residuals = [rigid.similarity_icp_many(V, a, W, b, [start], trees=trees, max_iter=k)[0]
+                 .residual for k in (1, 2, 5, 20)]
     assert all(x >= y - 1e-12 for x, y in zip(residuals, residuals[1:], strict=False))
     assert residuals[-1] < residuals[0]
 
@@ -145,7 +147,7 @@ def test_icp_of_many_starts_at_once_equals_one_start_at_a_time(bones):
     together = rigid.similarity_icp_many(X, a, Y, b, starts, trees=trees, max_iter=15)
     assert len({round(f.residual, 6) for f in together}) > 1  # the starts differ
     for start, fit in zip(starts, together, strict=True):
-        alone = rigid.similarity_icp(X, a, Y, b, start, trees=trees, max_iter=15)
+        alone = similarity_icp(X, a, Y, b, start, trees=trees, max_iter=15)
         assert fit.residual == pytest.approx(alone.residual, rel=1e-12)
         np.testing.assert_allclose(fit.transform.rotation, alone.transform.rotation,
                                    atol=1e-12)
@@ -168,7 +170,7 @@ def test_point_to_plane_of_many_starts_at_once_equals_one_at_a_time(bones):
         np.testing.assert_allclose(fit.transform.apply(X), alone.transform.apply(X),
                                    atol=1e-12)
         # the residual is that of the pose returned
-        check = rigid.similarity_icp(X, a, Y, b, fit.transform, trees=trees, max_iter=1)
+        check = similarity_icp(X, a, Y, b, fit.transform, trees=trees, max_iter=1)
         assert fit.residual == pytest.approx(check.residual, rel=1e-12)
 
 
