@@ -13,7 +13,6 @@ but the drawing and the text: the maps come with the result
 
 from __future__ import annotations
 
-import base64
 import html
 
 import numpy as np
@@ -31,6 +30,7 @@ from .map_surface import area_share
 from .map_view import PLOTLY_HINT, effect_views_html, plotly_available
 from .maps import BoneSideMap, group_split
 from .names import bone_label, side_label
+from .report_style import html_figure
 from .report_tables import SIGNIFICANT, Cell, Grid, format_pvalue, html_grid, markdown_grid
 
 __all__ = ["make_map_figures", "map_captions", "maps_html", "maps_markdown", "maps_methods"]
@@ -278,10 +278,6 @@ def maps_html(result, pngs: dict) -> list[str]:
     for side, maps in _by_side(result).items():
         parts += [html_grid(_summary_grid(maps, side)), html_grid(_qc_grid(maps, side))]
     parts.append(_view_html(result))
-    for name, png in pngs.items():
-        if name in captions:
-            data = base64.b64encode(png).decode("ascii")
-            parts.append(f'<figure id="fig-{name}"><img alt="{html.escape(name)}" '
-                         f'src="data:image/png;base64,{data}"><figcaption>'
-                         f"{html.escape(captions[name])}</figcaption></figure>")
+    parts += [html_figure(name, png, captions[name]) for name, png in pngs.items()
+              if name in captions]
     return parts
