@@ -14,16 +14,18 @@ the checks (which coerce their input through io).
 """
 
 from .._trimesh import TriMesh
-from ._check import check_mesh, repair_hint
-from ._coerce import as_trimesh
+from ._check import MeshCheckError, check_mesh
+from ._check import repair_hint as repair_hint
+from ._geometry import coordinate_scale as coordinate_scale
+from ._geometry import min_angle_degrees as min_angle_degrees
 from ._repair import repair_mesh
 from ._report import REPAIRABLE as REPAIRABLE
 from ._report import MeshProblem, MeshReport
 from ._surface import enclosed_volume
-from ._topology import duplicate_face_mask
 from ._validate import validate_mesh
 
 __all__ = [
+    "MeshCheckError",
     "MeshProblem",
     "MeshReport",
     "TriMesh",
@@ -32,8 +34,3 @@ __all__ = [
     "repair_mesh",
     "validate_mesh",
 ]
-
-# names other modules of the package import
-_as_trimesh = as_trimesh
-_repair_hint = repair_hint
-_duplicate_face_mask = duplicate_face_mask

@@ -1,4 +1,5 @@
-"""check_mesh: validate, then raise on defects or repair them; and the hint of what to do."""
+"""check_mesh: validate, then raise on defects (:class:`MeshCheckError`) or repair them;
+and the hint of what to do."""
 
 from __future__ import annotations
 
@@ -33,10 +34,12 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
 
     Raises
     ------
-    ValueError
-        E.g. ``"capitate.vtk: 12 duplicate vertices, 3 zero-area triangles; pass
-        on_invalid='repair' to fix them"``. A defect repair cannot fix is named with
-        its first three sites (vertex indices and coordinates) and how many more.
+    MeshCheckError
+        A ValueError, e.g. ``"capitate.vtk: 12 duplicate vertices, 3 zero-area
+        triangles; pass on_invalid='repair' to fix them"``. A defect repair cannot fix is
+        named with its first three sites (vertex indices and coordinates) and how many
+        more. The error carries the mesh's name and the problems, so that a caller with
+        other ways to repair can word its own hint (:meth:`MeshCheckError.message`).
 
     See Also
     --------
@@ -53,10 +56,11 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
     >>> checked is mesh, report.is_valid
     (True, True)
     >>> faces = np.vstack([mesh.faces, mesh.faces[:2], [[0, 0, 1]]])
-    >>> check_mesh((mesh.vertices, faces))
-    Traceback (most recent call last):
-    ...
-    ValueError: mesh: 1 zero-area triangle, 2 duplicate triangles; pass on_invalid='repair' ...
+    >>> try:
+    ...     check_mesh((mesh.vertices, faces))
+    ... except ValueError as error:
+    ...     print(error)
+    mesh: 1 zero-area triangle, 2 duplicate triangles; pass on_invalid='repair' to fix them
     >>> repaired, report = check_mesh((mesh.vertices, faces), on_invalid="repair")
     >>> repaired.n_faces, report.changed
     (320, True)
@@ -68,18 +72,61 @@ def check_mesh(mesh: TriMesh, on_invalid: str = "raise") -> tuple[TriMesh, MeshR
     if report.is_valid:
         return mesh, report
     if on_invalid == "raise":
-        raise ValueError(f"{mesh.name}: {report.problem_summary()}; "
-                         f"{repair_hint(report.problems)}")
+        raise MeshCheckError(mesh.name, report.problem_summary(), report.problems)
     repaired, repair_report, after = repair(mesh, report)
     if not after.is_valid:
         left = repair_report.remaining or after.problems
         done = repair_report.repair_summary()
-        raise ValueError(
-            f"{mesh.name}: {', '.join(str(p) for p in left)}"
-            + (f" remain after repair ({done})" if done else "")
-            + "; these cannot be repaired automatically" + _sites(left)
-        )
+        raise MeshCheckError(
+            mesh.name, ", ".join(str(p) for p in left)
+            + (f" remain after repair ({done})" if done else ""), left,
+            "these cannot be repaired automatically" + _sites(left))
     return repaired, repair_report
+
+
+class MeshCheckError(ValueError):
+    """A mesh that fails a check: ``"{name}: {found}; {hint}"``.
+
+    Parameters
+    ----------
+    name : str
+        The mesh's name, which leads the message.
+    found : str
+        What is wrong, e.g. ``"12 duplicate vertices, 3 zero-area triangles"``.
+    problems : tuple of MeshProblem, default=()
+        The problems the hint is about.
+    hint : str or None, default=None
+        What to do. None: the default of :func:`repair_hint` for ``problems``
+        (``on_invalid='repair'``), which :meth:`message` words with a caller's own ways
+        to repair; a given hint (defects left after a repair) is kept by
+        :meth:`message`.
+
+    Examples
+    --------
+    >>> from sklearn_gsgw.mesh import MeshCheckError, MeshProblem
+    >>> error = MeshCheckError("capitate.vtk", "2 duplicate triangles",
+    ...                        (MeshProblem("duplicate_faces", 2),))
+    >>> print(error)
+    capitate.vtk: 2 duplicate triangles; pass on_invalid='repair' to fix them
+    >>> print(error.message(fix="pass --repair to repair them"))
+    capitate.vtk: 2 duplicate triangles; pass --repair to repair them
+    """
+
+    def __init__(self, name: str, found: str, problems=(), hint: str | None = None):
+        self.name, self.found, self.problems, self.hint = name, found, tuple(problems), hint
+        super().__init__(self.message())
+
+    def message(self, *, fix: str | None = None, others: str | None = None) -> str:
+        """The message with the hint :func:`repair_hint` words from ``fix`` and ``others``
+        (where not None) when the error has no fixed ``hint``."""
+        hint = self.hint
+        if hint is None:
+            routes = {key: text for key, text in (("fix", fix), ("others", others)) if text}
+            hint = repair_hint(self.problems, **routes)
+        return f"{self.name}: {self.found}; {hint}"
+
+    def __reduce__(self):  # rebuilt from its fields, e.g. when sent back from a worker
+        return type(self), (self.name, self.found, self.problems, self.hint)
 
 
 def repair_hint(problems, *, fix: str = "pass on_invalid='repair' to fix them",

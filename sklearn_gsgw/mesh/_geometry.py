@@ -60,12 +60,19 @@ class FaceGeometry:
         return self.repeated | (self.doubled_areas <= DEGENERATE_RTOL * longest)
 
     def min_angle_degrees(self, mask: np.ndarray) -> float:
-        """Smallest corner angle of the triangles in ``mask``: ``atan2(|e x e'|, e . e')``.
+        """Smallest corner angle (degrees) of the triangles in ``mask`` (non-degenerate
+        ones, at least one); see :meth:`smallest_angle`."""
+        return self.smallest_angle(mask)[0]
+
+    def smallest_angle(self, mask: np.ndarray) -> tuple[float, int]:
+        """Smallest corner angle (degrees) of the triangles in ``mask`` and the index of its
+        triangle: ``atan2(|e x e'|, e . e')``.
 
         The dot products come from the squared edge lengths (law of cosines,
         ``e . e' = (|e|^2 + |e'|^2 - |e''|^2) / 2`` at the corner opposite ``e''``), which is
         exact enough at the smallest angle: it faces the shortest edge, so nothing cancels.
         The angle is the largest cotangent ``e . e' / |e x e'|``; one ``atan2`` is evaluated.
+        ``mask`` selects at least one non-degenerate triangle.
         """
         every = bool(mask.all())  # the usual case: no copies
         squared = self.squared_lengths if every else self.squared_lengths[mask]
@@ -73,7 +80,8 @@ class FaceGeometry:
         doubled = self.doubled_areas if every else self.doubled_areas[mask]
         cotangents = dots / doubled[:, None]
         face, corner = np.unravel_index(np.argmax(cotangents), cotangents.shape)
-        return float(np.degrees(np.arctan2(doubled[face], dots[face, corner])))
+        angle = float(np.degrees(np.arctan2(doubled[face], dots[face, corner])))
+        return angle, int(face if every else np.flatnonzero(mask)[face])
 
     def area(self) -> float:
         """Total area (in the caller's units)."""
@@ -122,3 +130,32 @@ def duplicate_groups(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     np.minimum.at(lowest, labels, candidates)
     first[candidates] = lowest[labels]
     return first
+
+
+def min_angle_degrees(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, int]:
+    """Smallest corner angle (degrees) of the triangles ``faces`` and the index of its
+    triangle.
+
+    Scale-invariant: computed by :class:`FaceGeometry` on the coordinates divided by
+    :func:`coordinate_scale`, so a mesh and the same mesh scaled by any power of ten the
+    float range holds give the same angle. A degenerate triangle (a repeated vertex, or
+    twice its area at most ``DEGENERATE_RTOL`` times its longest edge squared) has
+    angle 0: the first one is returned. Non-finite coordinates give NaN.
+
+    Parameters
+    ----------
+    vertices : ndarray of shape (m, 3)
+    faces : ndarray of shape (n, 3), n >= 1
+
+    Returns
+    -------
+    angle : float
+        In ``[0, 60]`` degrees (NaN for non-finite coordinates).
+    face : int
+        The index of its triangle in ``faces``.
+    """
+    geometry = FaceGeometry(vertices, faces)
+    degenerate = geometry.degenerate()
+    if degenerate.any():
+        return 0.0, int(np.flatnonzero(degenerate)[0])
+    return geometry.smallest_angle(~degenerate)

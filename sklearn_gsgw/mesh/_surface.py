@@ -64,13 +64,11 @@ class Fins:
 
     ``mask`` (n,): the fin triangles; ``edges`` (k, 2): the non-manifold edges they hang
     on, ``(i, j)`` with ``i < j``; ``resolves``: whether removing them leaves every
-    non-manifold edge with exactly two triangles; ``n_non_manifold``: the non-manifold
-    edges of the set."""
+    non-manifold edge with exactly two triangles."""
 
     mask: np.ndarray
     edges: np.ndarray
     resolves: bool
-    n_non_manifold: int
 
 
 def find_fins(faces: np.ndarray, m: int) -> Fins:
@@ -89,7 +87,7 @@ def find_fins(faces: np.ndarray, m: int) -> Fins:
     half = HalfEdges(faces, m)
     non_manifold = half.uses >= 3
     if not non_manifold.any():
-        return Fins(np.zeros(n, dtype=bool), np.zeros((0, 2), dtype=np.int64), True, 0)
+        return Fins(np.zeros(n, dtype=bool), np.zeros((0, 2), dtype=np.int64), True)
     n_sheets, sheet = half.sheets()
     is_open = np.zeros(n_sheets, dtype=bool)
     is_open[sheet[half.single_use() // 3]] = True
@@ -107,7 +105,7 @@ def find_fins(faces: np.ndarray, m: int) -> Fins:
     removed = np.bincount(edge_of[fin[sheet_of]], minlength=len(half.uses))
     left = half.uses[non_manifold] - removed[non_manifold]
     edges = half.edge_ends(np.unique(edge_of[fin[sheet_of]]))
-    return Fins(fin[sheet], edges, bool(np.all(left == 2)), int(np.count_nonzero(non_manifold)))
+    return Fins(fin[sheet], edges, bool(np.all(left == 2)))
 
 
 def fin_refusal(faces: np.ndarray, m: int, fins: Fins) -> str | None:

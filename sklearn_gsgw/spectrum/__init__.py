@@ -23,17 +23,17 @@ module                 holds
 Every name is importable from :mod:`sklearn_gsgw.spectrum`.
 """
 
-# Besides __all__, the input checks the descriptors share and the constants of the
-# operators and of the job are importable from here (the noqa lines).
+# Besides __all__, the input checks the descriptors share, the constants of the operators
+# and of the job, and the job's error of several components are importable from here
+# (the noqa lines).
 from .._cache import SpectrumCache, spectrum_cache
 from .estimator import LBOSpectrum, MeshRepairWarning, compute_spectrum
 from .inputs import check_shape_list, shape_name  # noqa: F401
-from .job import NEEDLE_ANGLE, ZERO_EIGENVALUE_TOL  # noqa: F401
+from .job import NEEDLE_ANGLE, ZERO_EIGENVALUE_TOL, ConnectedComponentsError  # noqa: F401
 from .operators import (  # noqa: F401
     LAPLACIANS,
     MASS_TYPES,
     MIN_INTRINSIC_DELAUNAY_ANGLE,
-    _smallest_angle,
     laplace_beltrami_operators,
 )
 from .values import SETTINGS_KEYS, Spectrum, SpectrumSummary, area_exponent  # noqa: F401

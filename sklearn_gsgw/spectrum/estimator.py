@@ -29,7 +29,14 @@ from ..mesh import TriMesh
 from ..solvers import SOLVERS
 from ..solvers.backends import backend_order
 from .inputs import check_shape_list
-from .job import _cache_key, _check_operator_defects, _renamed, _spectrum_of_item, _spectrum_of_mesh
+from .job import (
+    _cache_key,
+    _check_operator_defects,
+    _renamed,
+    _spectrum_of_item,
+    _spectrum_of_mesh,
+    solve_mesh,
+)
 from .operators import LAPLACIANS, MASS_TYPES
 from .values import Spectrum, SpectrumSummary
 
@@ -506,6 +513,40 @@ class LBOSpectrum(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
             if report is not None:
                 warn(_repair_message(name, report), MeshRepairWarning)
         return results
+
+    def mesh_solver(self):
+        """The per-mesh job of this transformer, for a caller that runs its own workers.
+
+        Checks the parameters and imports the factorization backend here, in the
+        caller (a missing one is reported at once, and its libraries are loaded before
+        a pool of workers inspects the BLAS thread pools), so call it before the
+        workers start.
+
+        Returns
+        -------
+        solve : callable
+            Picklable; ``solve(mesh)`` checks (or, with ``on_invalid="repair"``,
+            repairs) one :class:`~sklearn_gsgw.mesh.TriMesh` and solves it with this
+            transformer's parameters and ``memory``, in the process it is called in,
+            and returns ``(spectrum, repair_report)``: the :class:`Spectrum`, named
+            after the mesh, and the :class:`~sklearn_gsgw.mesh.MeshReport` of what the
+            repair changed (None when nothing changed). Unlike :meth:`transform`, it
+            issues no :class:`MeshRepairWarning` and does not use the in-memory
+            :data:`~sklearn_gsgw.spectrum_cache`. Its errors are led by the mesh's
+            name; a defect is a :class:`~sklearn_gsgw.mesh.MeshCheckError`.
+
+        Examples
+        --------
+        >>> from sklearn_gsgw.datasets import make_icosphere
+        >>> from sklearn_gsgw.spectrum import LBOSpectrum
+        >>> solve = LBOSpectrum(n_eigs=4).mesh_solver()
+        >>> spectrum, repair_report = solve(make_icosphere(2))
+        >>> spectrum.name, spectrum.eigenvalues.round(2), repair_report
+        ('icosphere2', array([0., 2., 2., 2.]), None)
+        """
+        check_params(self)
+        self._resolve_backend()
+        return partial(solve_mesh, params=self._spectrum_params(), memory=self.memory)
 
     def _resolve_backend(self) -> None:
         """Import the factorization backend in the caller, before any mesh is processed: a

@@ -1,12 +1,14 @@
 """The per-mesh job of the spectrum stage: coerce and check one input, solve, name it.
 
+:func:`solve_mesh` is the job of one :class:`TriMesh`: check or repair it
+(:func:`sklearn_gsgw.mesh.check_mesh`), build the operators, solve and verify the pencil
+(:func:`sklearn_gsgw.solvers.solve_eigenpairs`, on the disk cache ``memory`` when one is
+given) and wrap the result as a :class:`Spectrum`; a caller with its own workers gets it
+from :meth:`LBOSpectrum.mesh_solver <sklearn_gsgw.spectrum.LBOSpectrum.mesh_solver>`.
 :func:`_spectrum_of_item` is what :class:`~sklearn_gsgw.spectrum.LBOSpectrum` runs for
-each mesh (in a joblib worker): read or coerce the item (:mod:`sklearn_gsgw.io`), check
-or repair it (:func:`sklearn_gsgw.mesh.check_mesh`), build the operators, solve and
-verify the pencil (:func:`sklearn_gsgw.solvers.solve_eigenpairs`, on the disk cache
-``memory`` when one is given) and wrap the result as a :class:`Spectrum`.
-:func:`_cache_key` gives the content key of an item in the in-memory
-:data:`~sklearn_gsgw.spectrum_cache`.
+each item of its input (in a joblib worker): read or coerce it (:mod:`sklearn_gsgw.io`),
+name it, then the same job. :func:`_cache_key` gives the content key of an item in the
+in-memory :data:`~sklearn_gsgw.spectrum_cache`.
 """
 
 from __future__ import annotations
@@ -20,10 +22,19 @@ import numpy as np
 from .._cache import cached, file_digest, mesh_digest
 from .._warnings import warn
 from ..io import as_mesh, load_mesh
-from ..mesh import TriMesh, _repair_hint, check_mesh, validate_mesh
+from ..mesh import (
+    MeshCheckError,
+    MeshProblem,
+    MeshReport,
+    TriMesh,
+    check_mesh,
+    min_angle_degrees,
+    repair_hint,
+    validate_mesh,
+)
 from ..solvers import EigenSolveError, solve_eigenpairs
 from .inputs import shape_name
-from .operators import MIN_INTRINSIC_DELAUNAY_ANGLE, _smallest_angle, laplace_beltrami_operators
+from .operators import MIN_INTRINSIC_DELAUNAY_ANGLE, laplace_beltrami_operators
 from .values import SETTINGS_KEYS, Spectrum
 
 #: ``lambda * area`` at or below this counts as a zero eigenvalue (a connected component).
@@ -51,11 +62,27 @@ def _check_operator_defects(mesh: TriMesh) -> None:
     if not problems:
         return
     repair = "check_mesh(mesh, on_invalid='repair')"
-    raise ValueError(f"{mesh.name}: {', '.join(str(p) for p in problems)}; " + _repair_hint(
+    raise MeshCheckError(mesh.name, ", ".join(str(p) for p in problems), problems, repair_hint(
         problems, others=f"{repair} fixes the others",
         fix=("compute_spectrum uses a mesh as given (its on_invalid decides only about "
              f"several components): repair it first with {repair}, or use "
              "LBOSpectrum(on_invalid='repair')")))
+
+
+class ConnectedComponentsError(MeshCheckError):
+    """More than one zero Laplace-Beltrami eigenvalue with ``on_invalid="raise"``: the
+    mesh has several connected components.
+
+    A :class:`~sklearn_gsgw.mesh.MeshCheckError` whose one problem is the
+    ``"components"`` found from the eigenvalues; its default hint is to keep the largest
+    component (``on_invalid='repair'``).
+    """
+
+    def message(self, *, fix: str | None = None, others: str | None = None) -> str:
+        """As :meth:`MeshCheckError.message`, the default ``fix`` keeping the largest
+        component."""
+        return super().message(fix=fix or "pass on_invalid='repair' to keep the largest one",
+                               others=others)
 
 
 def _spectrum_of_mesh(mesh: TriMesh, params: dict, memory, name: str | None = None,
@@ -106,7 +133,7 @@ def _unsolvable_hint(mesh: TriMesh, laplacian: str) -> str:
     the round-off of ``W phi`` outgrows the ``1e-6`` residual bound. The hint quotes the
     smallest angle (degrees, scale-invariant) and its triangle.
     """
-    angle, face = _smallest_angle(mesh.vertices, mesh.faces)
+    angle, face = min_angle_degrees(mesh.vertices, mesh.faces)
     if not angle < NEEDLE_ANGLE:
         return (f"its smallest triangle angle is {angle:.3g} degrees, so needle triangles are "
                 "not the cause: try fewer eigenpairs (n_eigs) or the other solver")
@@ -123,11 +150,68 @@ def _check_components(eigenvalues, area, name, on_invalid):
         return
     # all k eigenvalues zero: there may be more components than pairs computed
     at_least = "at least " if n_zero == len(eigenvalues) else ""
-    message = (f"{name}: {n_zero} zero Laplace-Beltrami eigenvalues, so the mesh has "
-               f"{at_least}{n_zero} connected components")
+    found = (f"{n_zero} zero Laplace-Beltrami eigenvalues, so the mesh has "
+             f"{at_least}{n_zero} connected components")
     if on_invalid == "raise":
-        raise ValueError(message + "; pass on_invalid='repair' to keep the largest one")
-    warn(message + "; their spectra are interleaved", RuntimeWarning)
+        raise ConnectedComponentsError(name, found, (MeshProblem("components", n_zero),))
+    warn(f"{name}: {found}; their spectra are interleaved", RuntimeWarning)
+
+
+def solve_mesh(mesh: TriMesh, params: dict, memory=None) -> tuple[Spectrum, MeshReport | None]:
+    """Check or repair ``mesh``, then solve it: the job of one mesh, in this process.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+        Named: the spectrum and every message are named after ``mesh.name``.
+    params : dict
+        The parameters of :class:`~sklearn_gsgw.spectrum.LBOSpectrum` that a spectrum
+        depends on: ``n_eigs``, ``mass``, ``laplacian``, ``normalize_area``, ``solver``
+        and ``on_invalid`` (see :meth:`LBOSpectrum.mesh_solver
+        <sklearn_gsgw.spectrum.LBOSpectrum.mesh_solver>`).
+    memory : None, str, os.PathLike or joblib.Memory, default=None
+        Disk cache of the eigenpairs, keyed by the mesh content and the parameters.
+
+    Returns
+    -------
+    spectrum : Spectrum
+        Of the mesh checked (repaired with ``on_invalid="repair"``). No
+        :class:`MeshRepairWarning` is issued: the report says what changed.
+    repair_report : MeshReport or None
+        What ``on_invalid="repair"`` changed; None when nothing changed.
+
+    Raises
+    ------
+    ValueError
+        Led by the mesh's name: a :class:`~sklearn_gsgw.mesh.MeshCheckError` for a
+        defect (:class:`ConnectedComponentsError` for several zero eigenvalues), an
+        :class:`~sklearn_gsgw.solvers.EigenSolveError`, or running out of memory.
+    """
+    try:
+        return _checked_spectrum(mesh, params, memory, mesh.name)
+    except MemoryError:
+        raise _out_of_memory(mesh.name, params, mesh) from None
+
+
+def _checked_spectrum(mesh: TriMesh, params: dict, memory, name: str):
+    """:func:`solve_mesh` with the spectrum named ``name``, a MemoryError left as it is."""
+    given = mesh
+    mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
+    report = report if report.changed else None
+    try:
+        spectrum = _spectrum_of_mesh(mesh, params, memory, name=name, repair_report=report)
+    except ValueError as exc:
+        if report is None:
+            raise
+        raise _after_repair(exc, report, given) from exc
+    return spectrum, report
+
+
+def _out_of_memory(label: str, params: dict, mesh: TriMesh | None) -> ValueError:
+    size = "" if mesh is None else f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
+    return ValueError(
+        f"{label}: out of memory computing {params['n_eigs']} eigenpairs of the mesh{size}; "
+        "decimate the mesh, lower n_eigs or use fewer parallel jobs (n_jobs)")
 
 
 def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
@@ -141,7 +225,7 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
     """
     index, item = indexed_item
     name = label = f"X[{index}]"
-    size = ""
+    mesh = None
     try:
         if isinstance(item, (str, os.PathLike)):
             # checked and solved under the path as given, so that the messages tell
@@ -152,22 +236,10 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
         else:
             mesh = as_mesh(item, name=name)
             name = label = shape_name(mesh, index)
-        size = f" ({mesh.n_vertices} vertices, {mesh.n_faces} triangles)"
-        given = mesh
-        mesh, report = check_mesh(mesh, on_invalid=params["on_invalid"])
-        report = report if report.changed else None
-        try:
-            spectrum = _spectrum_of_mesh(mesh, params, memory, name=name, repair_report=report)
-        except ValueError as exc:
-            if report is None:
-                raise
-            raise _after_repair(exc, report, given) from exc
+        spectrum, report = _checked_spectrum(mesh, params, memory, name)
         result = spectrum if func is None else func(spectrum)
     except MemoryError:
-        raise ValueError(
-            f"{label}: out of memory computing {params['n_eigs']} eigenpairs of the mesh{size}; "
-            "decimate the mesh, lower n_eigs or use fewer parallel jobs (n_jobs)"
-        ) from None
+        raise _out_of_memory(label, params, mesh) from None
     keep = spectrum if 0 < spectrum.nbytes <= keep_bytes else None
     return result, keep, report, name
 

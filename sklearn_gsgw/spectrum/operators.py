@@ -15,7 +15,7 @@ import igl
 import numpy as np
 import scipy.sparse as sp
 
-from ..mesh import TriMesh
+from ..mesh import TriMesh, coordinate_scale, min_angle_degrees
 
 __all__ = ["LAPLACIANS", "MASS_TYPES", "MIN_INTRINSIC_DELAUNAY_ANGLE",
            "laplace_beltrami_operators"]
@@ -120,7 +120,7 @@ def laplace_beltrami_operators(mesh: TriMesh, *, mass: str = "voronoi", laplacia
     if laplacian not in LAPLACIANS:
         raise ValueError(f"laplacian must be one of {LAPLACIANS}, got {laplacian!r}")
     V, F = mesh.vertices, mesh.faces
-    unit = _coordinate_unit(V)
+    unit = coordinate_scale(V)
     if unit != 1.0:
         V = V / unit
     if laplacian == "cotan":
@@ -156,31 +156,9 @@ def _padded(a: np.ndarray, m: int) -> np.ndarray:
     return a if a.shape[0] >= m else np.concatenate([a, np.zeros(m - a.shape[0])])
 
 
-def _coordinate_unit(vertices) -> float:
-    """``2^e`` with ``2^e <= max |vertices| < 2^(e+1)``; 1.0 for non-finite or zero
-    coordinates (the checks report those)."""
-    largest = float(np.max(np.abs(vertices))) if vertices.size else 0.0
-    if not 0.0 < largest < np.inf:
-        return 1.0
-    return float(np.ldexp(1.0, int(np.frexp(largest)[1]) - 1))
-
-
-def _smallest_angle(vertices, faces) -> tuple[float, int]:
-    """Smallest interior angle of the triangles (degrees) and its triangle's index."""
-    corners = vertices[faces]
-    smallest = np.full(faces.shape[0], np.pi)
-    for corner in range(3):
-        u = corners[:, (corner + 1) % 3] - corners[:, corner]
-        w = corners[:, (corner + 2) % 3] - corners[:, corner]
-        angle = np.arctan2(np.linalg.norm(np.cross(u, w), axis=1), np.einsum("ij,ij->i", u, w))
-        np.minimum(smallest, angle, out=smallest)
-    face = int(np.argmin(smallest))
-    return float(np.degrees(smallest[face])), face
-
-
 def _check_flippable(mesh: TriMesh) -> None:
     """Refuse triangles too flat for the intrinsic Delaunay flips (scale-invariant)."""
-    angle, face = _smallest_angle(mesh.vertices, mesh.faces)
+    angle, face = min_angle_degrees(mesh.vertices, mesh.faces)
     if not angle >= MIN_INTRINSIC_DELAUNAY_ANGLE:
         raise ValueError(
             f"{mesh.name}: laplacian='intrinsic_delaunay' needs triangles with angles of at "

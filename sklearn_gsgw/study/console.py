@@ -27,7 +27,7 @@ from pathlib import Path
 
 from .._filesystem import printable, text_bytes
 from .._messages import listing
-from ..mesh import check_mesh
+from ..mesh import MeshCheckError, check_mesh
 from .names import DESCRIPTORS
 
 __all__ = ["Terminated", "described_check", "maps_line", "repaired_lines", "say",
@@ -179,10 +179,9 @@ def sigterm_raises():
         signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
-#: The library's repair hints, and the options of ``gsgw describe`` that do the same.
-_DESCRIBE_HINTS = {"pass on_invalid='repair' to fix them": "pass --repair to repair them (and "
-                   "--out FIXED.vtk to write the repaired mesh)",
-                   "on_invalid='repair' fixes the others": "--repair fixes the others"}
+#: The options of ``gsgw describe`` that repair a mesh (the hints of a MeshCheckError).
+_DESCRIBE_ROUTES = dict(fix="pass --repair to repair them (and --out FIXED.vtk to write the "
+                        "repaired mesh)", others="--repair fixes the others")
 
 
 def described_check(mesh, *, repair: bool):
@@ -191,7 +190,5 @@ def described_check(mesh, *, repair: bool):
     try:
         return check_mesh(mesh, on_invalid="repair" if repair else "raise")
     except ValueError as exc:
-        message = str(exc)
-        for hint, instead in _DESCRIBE_HINTS.items():
-            message = message.replace(hint, instead)
+        message = exc.message(**_DESCRIBE_ROUTES) if isinstance(exc, MeshCheckError) else str(exc)
         raise ValueError(message) from None

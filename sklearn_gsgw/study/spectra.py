@@ -18,13 +18,11 @@ from .._cache import mesh_digest
 from .._parallel import WorkerDiedError, parallel_map
 from ..correspondence import mirror_mesh
 from ..io import as_mesh, load_mesh
-from ..mesh import TriMesh
-from ..spectrum import LBOSpectrum
-from ..spectrum.job import _spectrum_of_item
-from ..spectrum.operators import _smallest_angle
+from ..mesh import MeshCheckError, TriMesh, min_angle_degrees
+from ..spectrum import ConnectedComponentsError, LBOSpectrum
 
-__all__ = ["MESH_ERRORS", "MeshFacts", "MeshTask", "example_spectrum", "mesh_label",
-           "spectrum_estimator", "study_spectra", "task_mesh"]
+__all__ = ["MESH_ERRORS", "MeshFacts", "MeshTask", "example_spectrum", "spectrum_estimator",
+           "study_spectra", "task_mesh"]
 
 #: The errors of a mesh that cannot be read or solved, which ``on_error="skip"`` records.
 MESH_ERRORS = (ValueError, OSError)
@@ -67,38 +65,36 @@ def spectrum_estimator(n_eigs, *, n_jobs, cache, verbose, on_invalid="raise"):
                        on_invalid=on_invalid)
 
 
-def mesh_label(item, index: int) -> str:
-    """The file of a mesh given as a path, else its position (``"row i"``)."""
-    return os.fspath(item) if isinstance(item, (str, os.PathLike)) else f"row {index}"
-
-
-#: The estimators' repair hints, and the routes a study has.
-_REPAIR_HINTS = {
-    "pass on_invalid='repair' to fix them": "repair it in the study (gsgw study --repair, "
-    "run_study(on_invalid='repair')), or write a repaired copy (gsgw describe FILE --repair "
-    "--out FIXED.vtk, or sklearn_gsgw.repair_mesh then sklearn_gsgw.io.save_mesh), or leave "
-    "it out (gsgw study --on-error skip, on_error='skip')",
-    "pass on_invalid='repair' to keep the largest one": "keep its largest component (gsgw "
-    "study --repair, run_study(on_invalid='repair')), or leave it out (gsgw study "
+#: The routes a study has to repair a mesh (the hints of a MeshCheckError in a study).
+_REPAIR_ROUTES = dict(
+    fix="repair it in the study (gsgw study --repair, run_study(on_invalid='repair')), or "
+    "write a repaired copy (gsgw describe FILE --repair --out FIXED.vtk, or "
+    "sklearn_gsgw.repair_mesh then sklearn_gsgw.io.save_mesh), or leave it out (gsgw study "
     "--on-error skip, on_error='skip')",
-    "on_invalid='repair' fixes the others": "the others are fixed by gsgw study --repair "
-    "(run_study(on_invalid='repair'))",
-}
+    others="the others are fixed by gsgw study --repair (run_study(on_invalid='repair'))")
+
+#: What a study does about a mesh whose spectrum has several zero eigenvalues.
+_COMPONENTS_ROUTES = dict(
+    fix="keep its largest component (gsgw study --repair, run_study(on_invalid='repair')), "
+    "or leave it out (gsgw study --on-error skip, on_error='skip')")
 
 
 def _named(exc: Exception, label: str) -> str:
     """The message of ``exc`` led by ``label`` (the full path instead of a bare file name),
-    with the estimators' ``on_invalid='repair'`` hints replaced by the study's routes."""
-    message = str(exc)
-    # a mesh named by its label (or a mirrored one), a bare file name, an unnamed "X[0]"
-    for prefix in (f"{label} (mirrored)", label, os.path.basename(label), "X[0]"):
+    the hint of a :class:`~sklearn_gsgw.mesh.MeshCheckError` naming the study's routes."""
+    if isinstance(exc, MeshCheckError):
+        routes = (_COMPONENTS_ROUTES if isinstance(exc, ConnectedComponentsError)
+                  else _REPAIR_ROUTES)
+        message = exc.message(**routes)
+    else:
+        message = str(exc)
+    # a mesh named by its label (or a mirrored one), a bare file name
+    for prefix in (f"{label} (mirrored)", label, os.path.basename(label)):
         if message.startswith(prefix + ":"):
             message = message[len(prefix) + 1:].lstrip()
             if prefix.endswith("(mirrored)"):
                 label = prefix
             break
-    for hint, instead in _REPAIR_HINTS.items():
-        message = message.replace(hint, instead)
     return f"{label}: {message}"
 
 
@@ -117,26 +113,26 @@ def task_mesh(task: MeshTask):
     return mesh, digest
 
 
-def _solved(task: MeshTask, params: dict, memory):
-    """``(spectrum, facts)`` of one task, in this process (no repair warning: the study
-    lists the repairs in its QC table)."""
+def _solved(task: MeshTask, solve):
+    """``(spectrum, facts)`` of one task, in this process, ``solve`` being the study's
+    :meth:`LBOSpectrum.mesh_solver <sklearn_gsgw.spectrum.LBOSpectrum.mesh_solver>` (no
+    repair warning: the study lists the repairs in its QC table)."""
     mesh, digest = task_mesh(task)
-    # position 0, as in a one-mesh list: an unnamed mesh is "X[0]" there, which _named drops
-    spectrum, _, report, _ = _spectrum_of_item((0, mesh), params=params, memory=memory)
+    spectrum, report = solve(mesh)
     solved = spectrum.mesh
     facts = MeshFacts(digest=digest, n_vertices=solved.n_vertices, n_faces=solved.n_faces,
                       area=float(spectrum.total_area),
-                      min_angle=_smallest_angle(solved.vertices, solved.faces)[0],
+                      min_angle=min_angle_degrees(solved.vertices, solved.faces)[0],
                       repairs="" if report is None else report.repair_summary())
     return spectrum, facts
 
 
-def _spectrum_or_error(task: MeshTask, *, params, memory, keep_all, on_error):
+def _spectrum_or_error(task: MeshTask, *, solve, keep_all, on_error):
     """``(spectrum or its summary, facts, None)`` of one mesh, or ``(None, None,
     message)`` when it cannot be read or solved and ``on_error="skip"``; with ``"fail"``
     the error is raised again, led by the mesh's full path (runs in a worker)."""
     try:
-        spectrum, facts = _solved(task, params, memory)
+        spectrum, facts = _solved(task, solve)
         return (spectrum if keep_all else spectrum.summarize()), facts, None
     except MESH_ERRORS as exc:
         message = _named(exc, task.label)
@@ -170,9 +166,8 @@ def study_spectra(lbo, tasks, *, keep_all, on_error):
         The message of each mesh that cannot be read or solved, else None.
     """
     lbo.fit([task.item for task in tasks])
-    lbo._resolve_backend()  # before the workers start, as LBOSpectrum.transform does
-    task = partial(_spectrum_or_error, params=lbo._spectrum_params(), memory=lbo.memory,
-                   keep_all=keep_all, on_error=on_error)
+    task = partial(_spectrum_or_error, solve=lbo.mesh_solver(), keep_all=keep_all,
+                   on_error=on_error)
     try:
         outcomes = parallel_map(task, list(tasks), n_jobs=lbo.n_jobs, verbose=lbo.verbose,
                                 desc="LBO spectra",
@@ -195,4 +190,4 @@ def example_spectrum(lbo, spectra, task: MeshTask, position: int, *, keep_all):
     the study (a cache hit with ``memory``)."""
     if keep_all:
         return spectra[position]
-    return _solved(task, lbo._spectrum_params(), lbo.memory)[0]
+    return _solved(task, lbo.mesh_solver())[0]

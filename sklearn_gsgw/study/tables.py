@@ -145,7 +145,7 @@ def join_notes(*notes: str) -> str:
     return "; ".join(n for n in notes if n)
 
 
-def _design_notes(record: dict, test: str) -> str:
+def _design_notes(record: dict) -> str:
     """The ``note`` of a tested row about its design: an unreachable alpha, few df."""
     notes = []
     if record["min_p"] > ALPHA:
@@ -195,7 +195,7 @@ def result_row(planned, outcome, formula: str, n_skipped: int, flags=(), test="m
         few_df=bool(test == "manova" and o.df_den < MIN_DEN_DF))
     record["note"] = join_notes(p.note, f"PCA components capped at {o.n_components}: the "
                                         f"descriptor matrix has numerical rank {o.rank}"
-                                if capped else "", _design_notes(record, test), flag)
+                                if capped else "", _design_notes(record), flag)
     return record
 
 

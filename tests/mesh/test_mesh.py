@@ -12,10 +12,12 @@ from hypothesis import strategies as st
 
 from sklearn_gsgw.datasets import make_icosphere, make_sphere
 from sklearn_gsgw.mesh import (
+    MeshCheckError,
     MeshReport,
     TriMesh,
     check_mesh,
     enclosed_volume,
+    min_angle_degrees,
     repair_mesh,
     validate_mesh,
 )
@@ -234,6 +236,60 @@ def test_each_problem_raises_with_name_and_count(case):
         assert message.endswith("pass on_invalid='repair' to fix them")
     else:
         assert "cannot be repaired" in message
+
+
+def test_a_check_error_carries_the_name_and_problems_and_words_other_hints():
+    """MeshCheckError (a ValueError) rebuilds its message from what it carries, so callers
+    word their own hint; it survives pickling (errors come back from worker processes)."""
+    mesh = _mesh(SPHERE.vertices, np.vstack([SPHERE.faces, SPHERE.faces[:2]]), "capitate.vtk")
+    with pytest.raises(MeshCheckError) as info:
+        check_mesh(mesh)
+    error = info.value
+    assert isinstance(error, ValueError)
+    assert (error.name, error.found, error.hint) == ("capitate.vtk", "2 duplicate triangles", None)
+    assert error.problems == validate_mesh(mesh).problems
+    assert error.message(fix="REPAIR", others="OTHERS") == ("capitate.vtk: 2 duplicate "
+                                                             "triangles; REPAIR")
+    again = pickle.loads(pickle.dumps(error))
+    assert type(again) is MeshCheckError and str(again) == str(error)
+    assert again.problems == error.problems
+    book = _book()  # a non-manifold edge repair cannot fix, and a repairable stray vertex
+    with pytest.raises(MeshCheckError) as info:
+        check_mesh(_mesh(np.vstack([book.vertices, [[4.0, 4, 4]]]), book.faces))
+    assert info.value.message(fix="REPAIR", others="OTHERS").endswith(
+        "cannot be repaired automatically " + _sites_of(info.value) + "; OTHERS")
+
+
+def _sites_of(error) -> str:
+    return "(" + "; ".join(p.where + (f"; {p.why}" if p.why else "")
+                           for p in error.problems if p.where) + ")"
+
+
+@pytest.mark.parametrize("scale", [1e-100, 1e-3, 1e3, 1e160])
+def test_min_angle_degrees_does_not_depend_on_the_unit(scale):
+    """The smallest angle and its triangle at any scale the float range holds: products of
+    coordinates of 1e-100 underflow and of 1e160 overflow unless they are rescaled."""
+    V, F = _needle_sphere()
+    angle, face = min_angle_degrees(V, F)
+    assert angle == pytest.approx(validate_mesh(_mesh(V, F)).min_angle, rel=1e-12)
+    assert angle < 0.1 and face == len(F) - 1  # the needle
+    scaled_angle, scaled_face = min_angle_degrees(V * scale, F)
+    assert scaled_angle == pytest.approx(angle, rel=1e-9) and scaled_face == face
+    assert validate_mesh(_mesh(V * scale, F)).min_angle == pytest.approx(angle, rel=1e-9)
+
+
+def test_min_angle_degrees_of_a_degenerate_triangle_is_zero():
+    faces = np.vstack([SPHERE.faces, [[0, 0, 1]], [[1, 2, 1]]])
+    assert min_angle_degrees(SPHERE.vertices, faces) == (0.0, len(SPHERE.faces))
+
+
+def _needle_sphere():
+    """The icosphere with its last triangle's first vertex moved to 1e-3 of an edge from
+    its second: one needle of about 0.03 degrees."""
+    V = SPHERE.vertices.copy()
+    i, j, _ = SPHERE.faces[-1]
+    V[i] = V[j] + 1e-3 * (V[i] - V[j])
+    return V, SPHERE.faces
 
 
 def test_problem_counts_are_exact():

@@ -16,12 +16,8 @@ import pytest
 
 from sklearn_gsgw import LBOSpectrum
 from sklearn_gsgw.datasets import make_icosphere
-from sklearn_gsgw.mesh import TriMesh
-from sklearn_gsgw.spectrum import (
-    MIN_INTRINSIC_DELAUNAY_ANGLE,
-    _smallest_angle,
-    laplace_beltrami_operators,
-)
+from sklearn_gsgw.mesh import TriMesh, min_angle_degrees
+from sklearn_gsgw.spectrum import MIN_INTRINSIC_DELAUNAY_ANGLE, laplace_beltrami_operators
 from tests.helpers.shared_data import shared_mesh_path
 
 MEMORY_LIMIT = 3 * 1024**3  # bytes of address space for the subprocess
@@ -63,7 +59,9 @@ def test_smallest_angle_matches_a_naive_loop():
             cosine = np.dot(u, w) / np.linalg.norm(u) / np.linalg.norm(w)
             angles.append(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
     naive = min(angles)
-    assert _smallest_angle(V, F)[0] == pytest.approx(naive, rel=1e-6)
+    angle, face = min_angle_degrees(V, F)
+    assert angle == pytest.approx(naive, rel=1e-6)
+    assert min(angles[3 * face:3 * face + 3]) == pytest.approx(naive, rel=1e-6)
 
 
 @pytest.mark.slow
@@ -102,7 +100,7 @@ def test_the_bound_is_scale_invariant(scale):
     laplace_beltrami_operators(flat, laplacian="cotan")  # the cotangent Laplacian is unaffected
     fine = TriMesh(*split_edges(sphere.vertices * scale, sphere.faces, n_edges=5,
                                 fraction=1e-3), "fine")
-    assert _smallest_angle(fine.vertices, fine.faces)[0] > MIN_INTRINSIC_DELAUNAY_ANGLE
+    assert min_angle_degrees(fine.vertices, fine.faces)[0] > MIN_INTRINSIC_DELAUNAY_ANGLE
     W, a = laplace_beltrami_operators(fine, laplacian="intrinsic_delaunay")
     assert np.all(np.isfinite(W.data)) and abs(W @ np.ones(W.shape[0])).max() < 1e-8
 

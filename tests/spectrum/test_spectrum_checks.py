@@ -131,6 +131,34 @@ def test_an_unsolvable_needle_mesh_says_why_and_what_to_do(subdivisions, scale):
         LBOSpectrum(n_eigs=31, cache=False).transform([mesh])
 
 
+@pytest.mark.parametrize("scale", [1e-100, 1e-3, 1e3, 1e160])
+def test_the_intrinsic_delaunay_angle_bound_does_not_depend_on_the_unit(scale):
+    """The smallest-angle check of laplacian="intrinsic_delaunay" gives the same outcome at
+    any scale: the icosphere (54.4 degrees) passes, needles 1e-7 of an edge wide are refused
+    with the same angle. Coordinates of 1e-100 or 1e160 under- or overflow a check on the
+    raw coordinates (an angle of 0 or NaN)."""
+    V, F = _sphere()
+    W1, a1 = laplace_beltrami_operators(TriMesh(V, F, "s"), laplacian="intrinsic_delaunay")
+    if scale < 1e150:  # at 1e160 the areas leave float64's range (refused by name)
+        W, a = laplace_beltrami_operators(TriMesh(V * scale, F, "s"),
+                                          laplacian="intrinsic_delaunay")
+        assert abs(W - W1).max() <= 1e-12 * abs(W1).max()
+        np.testing.assert_allclose(a, a1 * scale**2, rtol=1e-12)
+    else:
+        with pytest.raises(ValueError, match="^s: coordinates of magnitude .* vertex areas"):
+            laplace_beltrami_operators(TriMesh(V * scale, F, "s"), laplacian="intrinsic_delaunay")
+    V, F = _needles(2, 1e-7)
+    angles = []
+    for factor in (1.0, scale):
+        with pytest.raises(ValueError, match=r"^needles: laplacian='intrinsic_delaunay' needs "
+                                             r"triangles .* has a minimum angle of (\S+) "
+                                             "degrees") as info:
+            laplace_beltrami_operators(TriMesh(V * factor, F, "needles"),
+                                       laplacian="intrinsic_delaunay")
+        angles.append(float(str(info.value).split("minimum angle of ")[1].split()[0]))
+    assert 0 < angles[0] < 1e-4 and angles[1] == pytest.approx(angles[0], rel=1e-2)
+
+
 # ------------------------------------------------------------- truth
 
 
