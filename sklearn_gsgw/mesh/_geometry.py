@@ -137,10 +137,10 @@ def min_angle_degrees(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, i
     triangle.
 
     Scale-invariant: computed by :class:`FaceGeometry` on the coordinates divided by
-    :func:`coordinate_scale`, so a mesh and the same mesh scaled by any power of ten the
-    float range holds give the same angle. A degenerate triangle (a repeated vertex, or
-    twice its area at most ``DEGENERATE_RTOL`` times its longest edge squared) has
-    angle 0: the first one is returned. Non-finite coordinates give NaN.
+    :func:`coordinate_scale`, so a mesh gives the same angle (to rounding) in any unit
+    whose coordinates are normal floats, 1e-300 as 1e+300. A degenerate triangle (a
+    repeated vertex, or twice its area at most ``DEGENERATE_RTOL`` times its longest edge
+    squared) has angle 0: the first one is returned. Non-finite coordinates give NaN.
 
     Parameters
     ----------
