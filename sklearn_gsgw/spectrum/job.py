@@ -236,6 +236,8 @@ def _spectrum_of_item(indexed_item, *, params, memory, func=None, keep_bytes=0):
         else:
             mesh = as_mesh(item, name=name)
             name = label = shape_name(mesh, index)
+            if mesh.name != name:  # an unnamed TriMesh: its check errors say X[i] too
+                mesh = replace(mesh, name=name)
         spectrum, report = _checked_spectrum(mesh, params, memory, name)
         result = spectrum if func is None else func(spectrum)
     except MemoryError:

@@ -19,7 +19,7 @@ from sklearn.preprocessing import FunctionTransformer
 import sklearn_gsgw.spectrum.job as spectrum_job
 from sklearn_gsgw import solvers, spectrum
 from sklearn_gsgw._params import InvalidParameterError
-from sklearn_gsgw.datasets import make_icosphere
+from sklearn_gsgw.datasets import make_icosphere, make_sphere
 from sklearn_gsgw.io import load_mesh
 from sklearn_gsgw.mesh import TriMesh
 from sklearn_gsgw.spectrum import (
@@ -240,6 +240,13 @@ def test_map_spectra_applies_func_in_input_order_and_names_unnamed_meshes():
     assert LBOSpectrum(n_eigs=6).map_spectra(meshes, eigenvalue_sum) == expected
     assert LBOSpectrum(n_eigs=6, n_jobs=2, cache=False).map_spectra(
         meshes, eigenvalue_sum) == expected
+
+
+def test_an_unnamed_mesh_that_fails_its_check_is_named_by_its_position():
+    sphere = make_sphere(42)
+    doubled = TriMesh(sphere.vertices, np.vstack([sphere.faces, sphere.faces[:1]]))
+    with pytest.raises(ValueError, match=r"^X\[1\]: 1 duplicate triangle"):
+        LBOSpectrum(n_eigs=5).fit_transform([sphere, doubled])
 
 
 def test_n_jobs_2_matches_sequential():
