@@ -13,7 +13,7 @@ from .._filesystem import check_writable_folder
 from .._messages import listing
 from ..datasets import load_manifest, load_mesh_folder, load_wrist_database, select_meshes
 from ..study.sides import POOLED
-from ..study.table_checks import check_columns
+from ..study.table_checks import check_columns, subjects_missing
 from .reporting import run_and_report
 
 
@@ -48,14 +48,15 @@ def _check_filled(table, args) -> None:
     source = args.metadata if args.metadata is not None else args.data
     in_manifest = args.metadata is None and args.data.suffix.lower() == ".csv"
     for column in [args.group_column, *(args.covariates or ())]:
-        absent = table[column].isna()
-        if not absent.any():
+        if not table[column].isna().any():
             continue
-        subjects = table.loc[absent, "subject"].astype(str).unique().tolist()
+        subjects = subjects_missing(table, column)
         covariate = column != args.group_column
         fixes = [f"fill it in {source}"]
         if in_manifest:
-            fixes.append(f"delete those subjects' rows from {source}")
+            whole = all(" (only its " not in subject for subject in subjects)
+            rows = "those subjects' rows" if whole else "those rows"
+            fixes.append(f"delete {rows} from {source}")
         if covariate:
             fixes.append(f"leave {column!r} out of --covariates")
         fix = ", ".join(fixes[:-1]) + f" or {fixes[-1]}" if len(fixes) > 1 else fixes[0]

@@ -97,9 +97,8 @@ def check_table(table, group_column, covariates=()) -> pd.DataFrame:
                          f"(subject/side/bone) have several rows: {listing(shown)}; select "
                          "one (e.g. one visit) first")
     for column, what in [(group_column, "group column"), *((c, "covariate") for c in covariates)]:
-        absent = table[column].isna()
-        if absent.any():
-            bad = table.loc[absent, "subject"].astype(str).unique().tolist()
+        if table[column].isna().any():
+            bad = subjects_missing(table, column)
             raise ValueError(f"{what} {column!r} is missing for {len(bad)} subject(s): "
                              f"{listing(bad)}")
         check_labels(table[column], f"{what} {column!r}", table["subject"])
@@ -107,6 +106,25 @@ def check_table(table, group_column, covariates=()) -> pd.DataFrame:
     for column in covariates:
         check_numeric_covariate(table, column)
     return table
+
+
+def subjects_missing(table: pd.DataFrame, column) -> list[str]:
+    """The subjects with a row that has no ``column`` value, as messages name them:
+    ``"90003"`` when none of its rows has one, ``"WR007 (only its Right wrist, Scaphoid
+    row)"`` when its other rows have one."""
+    absent = table[column].isna().to_numpy()
+    subjects = table["subject"].astype(str).to_numpy()
+    named = []
+    for subject in dict.fromkeys(subjects[absent]):
+        rows = np.flatnonzero(subjects == subject)
+        missing = rows[absent[rows]]
+        if len(missing) == len(rows):
+            named.append(subject)
+            continue
+        where = "; ".join(f"{side_label(table['side'].iat[i])}, {bone_label(table['bone'].iat[i])}"
+                          for i in missing)
+        named.append(f"{subject} (only its {where} row{'s' if len(missing) > 1 else ''})")
+    return named
 
 
 def _normalized(value):

@@ -357,6 +357,15 @@ def test_a_missing_covariate_or_group_says_how_to_fix_it(tmp_path, capsys):
     assert err == (f"gsgw: error: covariate 'age' is missing for 1 subject(s): 90003; fill "
                    f"it in {manifest}, delete those subjects' rows from {manifest} or leave "
                    "'age' out of --covariates\n")
+    # a value missing in one row of a subject whose other row has it: that row is named
+    manifest.write_text("path,subject,bone,side,sex,age\na.vtk,90001,lun,R,F,30\n"
+                        "b.vtk,90002,lun,R,M,31\nc.vtk,90002,cap,L,M,\n")
+    code, _, err = run(["study", manifest, "--covariates", "age", "--quiet", "--out",
+                        tmp_path / "o"], capsys)
+    assert code == 1
+    assert err == (f"gsgw: error: covariate 'age' is missing for 1 subject(s): 90002 (only "
+                   f"its Left wrist, Capitate row); fill it in {manifest}, delete those rows "
+                   f"from {manifest} or leave 'age' out of --covariates\n")
     metadata = tmp_path / "subjects.csv"
     metadata.write_text("subject,sex\n90001,F\n90002,\n90003,M\n")
     manifest.write_text("path,subject,bone,side\na.vtk,90001,lun,R\nb.vtk,90002,lun,R\n"

@@ -3,6 +3,7 @@ paths, each refused before any solve with what to do."""
 
 from __future__ import annotations
 
+import pandas as pd
 import pytest
 
 from sklearn_gsgw.study import run_study
@@ -43,3 +44,14 @@ def test_a_path_with_a_tilde_gets_the_expanduser_hint(right_hamates):
                                        for i in range(len(right_hamates))])
     with pytest.raises(ValueError, match=r"'~' is not expanded: pass os.path.expanduser"):
         run_study(table, "sex", **DEFAULT_DESCRIPTORS_STUDY)
+
+
+def test_a_value_missing_in_some_rows_of_a_subject_names_those_rows():
+    from sklearn_gsgw.study.table_checks import subjects_missing
+
+    table = pd.DataFrame({"subject": ["s1", "s1", "s1", "s2", "s3"],
+                          "side": ["R", "L", "R", "R", "R"],
+                          "bone": ["sca", "sca", "cap", "cap", "cap"],
+                          "age": [30.0, None, None, None, 31.0]})
+    assert subjects_missing(table, "age") == [
+        "s1 (only its Left wrist, Scaphoid; Right wrist, Capitate rows)", "s2"]
