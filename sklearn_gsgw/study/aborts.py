@@ -15,9 +15,10 @@ import numpy as np
 import pandas as pd
 
 from .group_tests import plan_tests
+from .names import bone_label, side_label
 from .sides import pool_sides, pooled_covariates
 
-__all__ = ["UNTESTED_COLUMNS", "StudyAbortedError", "check_testable"]
+__all__ = ["UNTESTED_COLUMNS", "StudyAbortedError", "check_testable", "pooling_notes"]
 
 #: Columns of :attr:`StudyAbortedError.untested` and of ``not_tested.csv``.
 UNTESTED_COLUMNS = ("side", "bone", "n_subjects", "group_sizes", "reason")
@@ -134,3 +135,17 @@ def check_testable(meta: pd.DataFrame, settings, *, after: str = "") -> None:
                      f"of the {n_bones} bones can be tested: pass sides='pooled' (gsgw study "
                      "--sides pooled)")
     raise StudyAbortedError(message, untested=_untested_table(plan))
+
+
+def pooling_notes(meta: pd.DataFrame, settings) -> list[str]:
+    """A note when some bone-sides cannot be tested but pooling the sides would test
+    their bones (the hint :func:`check_testable` gives when none can be tested)."""
+    untested = [p for p in _plan(meta, settings, settings.covariates) if not p.testable]
+    bones, _ = _pooled_bones(meta, settings) if untested else ([], 0)
+    gained = [p for p in untested if p.bone in bones]
+    if not gained:
+        return []
+    where = "; ".join(f"{side_label(p.side)}, {bone_label(p.bone)}" for p in gained)
+    return [f"{len(gained)} bone-side(s) not tested ({where}) can be tested with the sides "
+            "pooled (left bones mirrored onto the right, one mesh per subject): pass "
+            "sides='pooled' (gsgw study --sides pooled)"]

@@ -33,7 +33,7 @@ from .._parallel import parallel_map
 from .._version import __version__
 from ..spectrum import LBOSpectrum, Spectrum
 from ..stats.design import covariate_encodings
-from .aborts import StudyAbortedError, check_testable
+from .aborts import StudyAbortedError, check_testable, pooling_notes
 from .cohort_checks import cohort_flags
 from .coordinate_systems import coordinate_system_notes
 from .features import descriptor_estimator, descriptor_matrices
@@ -356,6 +356,7 @@ def run_group_tests(solved: Solved, described: Described, settings: StudySetting
     results = results_table(plan, outcomes, settings.formula, n_skipped, described.flags,
                             settings.test)
     notes.extend(untested)
+    notes.extend(pooling_notes(meta, settings))
     if settings.test == "manova":
         notes.extend(test_cap_notes(results, settings.n_components))
     notes.extend(design_notes(results))

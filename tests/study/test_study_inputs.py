@@ -49,6 +49,19 @@ def with_defects(mesh: TriMesh, name="mesh") -> TriMesh:
 # --------------------------------------------------------------------------- pooled sides
 
 
+def test_bone_sides_testable_only_pooled_get_the_pooling_hint_in_the_notes(cohort):
+    # the left wrist of one man only: its bone-sides cannot be tested, the right ones can
+    left_men = (cohort["side"] == "L") & (cohort["sex"] == "M")
+    ragged = cohort[~left_men | (cohort["subject"] == cohort.loc[left_men, "subject"].min())]
+    result = run_study(ragged.reset_index(drop=True), "sex", **GSGW_GPS_STUDY)
+    hints = [n for n in result.notes if "sides='pooled'" in n]
+    assert hints == ["2 bone-side(s) not tested (Left wrist, Capitate; Left wrist, Lunate) "
+                     "can be tested with the sides pooled (left bones mirrored onto the right, "
+                     "one mesh per subject): pass sides='pooled' (gsgw study --sides pooled)"]
+    assert not [n for n in run_study(cohort, "sex", **GSGW_GPS_STUDY).notes
+                if "sides='pooled'" in n]
+
+
 def test_a_cohort_testable_only_pooled_stops_with_one_short_line(one_sided):
     with pytest.raises(StudyAbortedError) as info:
         run_study(one_sided, "sex", **GSGW_GPS_STUDY)
