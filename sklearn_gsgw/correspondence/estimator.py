@@ -21,7 +21,7 @@ from ..procrustes import similarity_procrustes
 from . import pairwise, qc
 from ._geometry import boundary_edges
 from .nonrigid import SmoothDeformation
-from .template import mean_shape, medoid_index, remeshed
+from .template import mean_shape, medoid_index, remeshed, typical_size
 
 
 class CorrespondenceWarning(UserWarning):
@@ -190,7 +190,10 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         is: its vertices are the output's m points. ``"medoid"``: the input mesh closest
         to the others, remeshed to about ``n_vertices``; ``"mean"``: the medoid refined
         once into the mean shape of the cohort (see
-        :mod:`~sklearn_gsgw.correspondence.template`).
+        :mod:`~sklearn_gsgw.correspondence.template`). A mesh whose length
+        ``sqrt(area / median area)`` is outside 0.5-2 (another unit, such as metres
+        among millimetres) is never the medoid and is left out of the mean shape, unless
+        no mesh is of typical size; it is still mapped, and fails the ``scale`` check.
     n_vertices : int, default=5000
         Vertices of a medoid or mean template (a mesh with fewer keeps its own).
     init : {"auto", "frame"}, default="auto"
@@ -367,10 +370,12 @@ class BoneCorrespondence(TransformerMixin, BaseEstimator, auto_wrap_output_keys=
         if self.template == "mean":
             # the mean shape lies on the medoid: its maps start from the medoid's poses;
             # the mean is made of the maps in the cohort's pose (not a blend of turned ones)
+            # and of typical size (not at a mean centroid size that mixes units)
             first, _ = self._map(items, template, "correspondence (medoid)",
                                  first_pass=True)
-            in_pose = qc.in_cohort_pose(_rotations(first))
-            medoid, template = template, mean_shape(template, self._points(first)[in_pose])
+            used = (qc.in_cohort_pose(_rotations(first))
+                    & typical_size([subject.surface for subject in items]))
+            medoid, template = template, mean_shape(template, self._points(first)[used])
             onto = similarity_procrustes(np.asarray(template.vertices),
                                          np.asarray(medoid.vertices))
             earlier = [(fit, onto) for fit in first]

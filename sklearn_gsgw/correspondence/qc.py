@@ -23,7 +23,11 @@ area), so a bone in millimetres and the same bone in metres get the same numbers
   fitted cohort shares no frame.
 - ``relative_scale``: the similarity's scale over the median scale of the fitted cohort;
   a mesh outside ``SCALE_RANGE`` is in other units (metres among millimetres) or another
-  bone.
+  bone. Before any map is fitted, the same check is made on the surface areas
+  (:func:`relative_sizes`: ``sqrt(area / median area)``, the length ratio that the scale
+  estimates; :func:`size_outliers`): the meshes outside ``SCALE_RANGE`` are no template
+  candidates (:mod:`~sklearn_gsgw.correspondence.template`), and the study leaves them out
+  of its maps.
 - ``coverage``: the area fraction of the template reached by the inverse map. Points of
   the subject (its vertices and triangle centroids) are mapped to their closest point on
   the template carried onto the subject; the template vertices of the triangles hit count
@@ -101,6 +105,26 @@ def cohort_columns(table: pd.DataFrame, rotations: np.ndarray, reference, median
                                if reference is not None and len(table) else np.nan)
     table["relative_scale"] = table["scale"] / median_scale
     return table
+
+
+def relative_sizes(areas) -> np.ndarray:
+    """``sqrt(area / median area)`` of each of ``areas`` (k,): the length ratio of each mesh
+    to the median one (1 for a typical mesh, 0.001 for a mesh in metres among millimetres).
+    The median is over the finite positive areas; NaN where an area is not one of them."""
+    areas = np.asarray(areas, dtype=np.float64)
+    good = np.isfinite(areas) & (areas > 0)
+    sizes = np.full(areas.shape, np.nan)
+    if good.any():
+        sizes[good] = np.sqrt(areas[good] / np.median(areas[good]))
+    return sizes
+
+
+def size_outliers(areas) -> np.ndarray:
+    """Boolean (k,): :func:`relative_sizes` outside ``SCALE_RANGE`` (another unit or another
+    bone; False where the size is NaN)."""
+    low, high = SCALE_RANGE
+    sizes = relative_sizes(areas)
+    return (sizes < low) | (sizes > high)
 
 
 def procrustes_residual(template_vertices, template_areas, points, subject_area) -> float:

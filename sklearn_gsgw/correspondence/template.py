@@ -2,17 +2,24 @@
 
 - A given template is used as it is: its vertices are the output's points.
 - ``"medoid"``: the input mesh whose surface is closest to the others (the smallest median
-  ICP residual over ``sqrt(area)`` against all meshes, on the screening samples of
+  ICP residual over ``sqrt(area)`` against the other meshes, on the screening samples of
   :class:`~sklearn_gsgw.correspondence.pairwise.Surface`, among up to
   ``MEDOID_CANDIDATES`` candidates spread over the input order), remeshed to about
-  ``n_vertices`` vertices.
+  ``n_vertices`` vertices. Candidates and comparisons are the meshes of typical size: a
+  mesh whose length ``sqrt(area / median area)`` is outside
+  :data:`~sklearn_gsgw.correspondence.qc.SCALE_RANGE`
+  (:func:`~sklearn_gsgw.correspondence.qc.size_outliers`: another unit, such as metres
+  among millimetres, or another bone) is neither (the residual is scale-invariant, so it
+  would otherwise compete as an equal), unless no mesh is of typical size.
 - ``"mean"``: the medoid refined once into the mean shape: every mesh is mapped onto the
   medoid, the corresponding points of the maps in the cohort's pose
   (:func:`~sklearn_gsgw.correspondence.qc.in_cohort_pose`: a half-turned map is left out)
-  are superimposed by generalized Procrustes analysis (with scaling), and the consensus,
-  brought back to the medoid's position, orientation and mean centroid size, becomes the
-  template (the medoid's triangles, the mean's vertices). It is smoother than any one
-  bone and equally far from all of them, which lowers the bias of the maps.
+  and of typical size (as for the medoid: a mesh in another unit is left out, so that the
+  mean centroid size is that of the bones in one unit) are superimposed by generalized
+  Procrustes analysis (with scaling), and the consensus, brought back to the medoid's
+  position, orientation and mean centroid size, becomes the template (the medoid's
+  triangles, the mean's vertices). It is smoother than any one bone and equally far from
+  all of them, which lowers the bias of the maps.
 """
 
 from __future__ import annotations
@@ -21,7 +28,7 @@ import numpy as np
 
 from ..mesh import TriMesh
 from ..procrustes import centroid_size, generalized_procrustes, similarity_procrustes
-from . import pairwise, rigid
+from . import pairwise, qc, rigid
 from ._geometry import decimate
 
 #: At most this many meshes are candidates for the medoid.
@@ -43,16 +50,25 @@ def _coarse_residual(a: pairwise.Surface, b: pairwise.Surface) -> float:
     return fit.residual / np.sqrt(b.area)
 
 
+def typical_size(surfaces: list[pairwise.Surface]) -> np.ndarray:
+    """Boolean (k,): the surfaces whose size is within ``SCALE_RANGE`` of the median
+    (:func:`~sklearn_gsgw.correspondence.qc.size_outliers`); all True when none is."""
+    typical = ~qc.size_outliers([surface.area for surface in surfaces])
+    return typical if typical.any() else np.ones(len(surfaces), dtype=bool)
+
+
 def medoid_index(surfaces: list[pairwise.Surface]) -> int:
     """Position of the medoid among ``surfaces`` (see the module docstring)."""
-    n = len(surfaces)
+    typical = np.flatnonzero(typical_size(surfaces))
+    pool = [surfaces[i] for i in typical]
+    n = len(pool)
     if n <= 2:
-        return 0
+        return int(typical[0])
     candidates = np.unique(np.linspace(0, n - 1, min(n, MEDOID_CANDIDATES)).round()
                            ).astype(int)
-    scores = [np.median([_coarse_residual(surfaces[c], s) for j, s in enumerate(surfaces)
+    scores = [np.median([_coarse_residual(pool[c], s) for j, s in enumerate(pool)
                          if j != c]) for c in candidates]
-    return int(candidates[int(np.argmin(scores))])
+    return int(typical[candidates[int(np.argmin(scores))]])
 
 
 def mean_shape(template: TriMesh, points: np.ndarray) -> TriMesh:

@@ -340,3 +340,31 @@ def test_fit_transform_equals_fit_then_transform_and_pickles(bones):
     np.testing.assert_array_equal(parallel, apart)
     assert isinstance(Similarity(1.0, np.eye(3), np.zeros(3)).apply(np.ones((1, 3))),
                       np.ndarray)
+
+
+def test_relative_sizes_are_length_ratios_to_the_median_and_flag_outside_the_scale_range():
+    areas = [1.0, 4.0, 100.0, np.nan, 0.0]  # median of the finite positive ones: 4
+    np.testing.assert_allclose(qc.relative_sizes(areas), [0.5, 1.0, 5.0, np.nan, np.nan])
+    assert qc.size_outliers(areas).tolist() == [False, False, True, False, False]
+    np.testing.assert_allclose(qc.relative_sizes(np.array([1.0, 4.0, 100.0]) * 1e-6),
+                               [0.5, 1.0, 5.0], rtol=1e-12)  # a ratio: unit-free
+
+
+def test_a_mesh_in_other_units_is_no_medoid_and_stays_out_of_the_mean_shape():
+    table = make_carpal_cohort(4, 4, 302, bones=["tpm"], random_state=1, shape_effect=0.15)
+    meshes = table[table.side == "R"].mesh.tolist()
+    odd = BoneCorrespondence(template="medoid", n_vertices=200,
+                             qc_warning=False).fit(meshes).template_index_
+    others = meshes[:odd] + meshes[odd + 1:]
+    metres = list(meshes)
+    metres[odd] = meshes[odd].with_vertices(meshes[odd].vertices * 1e-3)  # the medoid in m
+    for template in ("medoid", "mean"):
+        with pytest.warns(CorrespondenceWarning, match=r"0\.00\d+ times the cohort's median"):
+            fitted = BoneCorrespondence(template=template, n_vertices=200).fit(metres)
+        alone = BoneCorrespondence(template=template, n_vertices=200,
+                                   qc_warning=False).fit(others)
+        assert fitted.template_index_ != odd
+        assert metres[fitted.template_index_] is others[alone.template_index_]
+        np.testing.assert_array_equal(fitted.template_.vertices, alone.template_.vertices)
+        np.testing.assert_array_equal(fitted.template_.faces, alone.template_.faces)
+        assert qc.qc_failures(fitted.qc_)["scale"].tolist() == [i == odd for i in range(8)]
