@@ -108,6 +108,8 @@ def test_a_mesh_in_metres_among_millimetres_fails_the_scale_check():
     failed = qc.qc_failures(model.qc_)
     assert failed["scale"].tolist() == [False, False, True, False, False, False]
     assert model.qc_.relative_scale[2] == pytest.approx(1e-3, rel=0.2)
-    assert "in metres (0.000949 times the cohort's median size" in str(caught[-1].message)
+    message = str(caught[-1].message)
+    assert "in metres (" in message
+    assert f"{model.qc_.relative_scale[2]:.3g} times the cohort's median size" in message
     # the checks that divide by sqrt(area) do not see the units
     assert not failed.loc[2, ["residual", "coverage"]].any()
