@@ -8,7 +8,9 @@ Per mapped bone-side ``maps/<side>_<bone>``:
   none when the inputs declare none);
 - ``.csv``: one row per template vertex (its position, the effect, the statistic, the
   p-values, the significance and the modes' normal displacements);
-- ``_qc.csv``: one row per mesh, the correspondence checks.
+- ``_qc.csv``: one row per mesh of the bone-side's group tests (:func:`qc_table`): the
+  correspondence checks and the size of each mapped mesh, and the meshes left out of the
+  map for their size (``status`` ``"left out"``, with the reason and the fix).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from ..io import save_mesh
 from ..mesh import TriMesh
 from .maps import BoneSideMap
 
-__all__ = ["map_stem", "point_data", "vertex_table", "write_map_files"]
+__all__ = ["map_stem", "point_data", "qc_table", "vertex_table", "write_map_files"]
 
 SIDE_WORDS = {"R": "right", "L": "left"}
 
@@ -77,6 +79,19 @@ def vertex_table(m: BoneSideMap) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
+def qc_table(m: BoneSideMap) -> pd.DataFrame:
+    """``_qc.csv``: ``m.qc`` (the correspondence checks and ``relative_size`` of each
+    mapped mesh) with ``status`` ``"mapped"``, then one row per mesh of ``m.left_out``
+    (``subject``, ``mesh``, ``relative_size``; the checks empty) with ``status``
+    ``"left out"``; ``reason`` says why a mesh was left out and how to rescale it
+    (``""`` for a mapped one)."""
+    mapped = m.qc.assign(status="mapped", reason="")
+    if m.left_out.empty:
+        return mapped
+    rest = m.left_out.assign(status="left out").reindex(columns=mapped.columns)
+    return pd.concat([mapped, rest], ignore_index=True)
+
+
 def write_map_files(maps: dict, out, save) -> dict:
     """Write every bone-side's map files into ``out / "maps"``.
 
@@ -95,5 +110,5 @@ def write_map_files(maps: dict, out, save) -> dict:
                                                point_data=arrays,
                                                coordinate_system=m.coordinate_system)
         save(f"{stem}.csv", text=vertex_table(m).to_csv(index=False))
-        save(f"{stem}_qc.csv", text=m.qc.to_csv(index=False))
+        save(f"{stem}_qc.csv", text=qc_table(m).to_csv(index=False))
     return written

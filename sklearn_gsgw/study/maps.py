@@ -1,10 +1,19 @@
 """The study's maps: where on each bone the groups differ.
 
 For every mapped bone-side (``run_study(maps=...)``), on the meshes of the subjects its
-group tests used:
+group tests used, as the study solved them (each side on its own; with pooled sides the
+left bones mirrored onto the right ones), less those of another size:
 
+0. a mesh whose length ``sqrt(area / median area)`` against the bone-side's meshes is
+   outside :data:`~sklearn_gsgw.correspondence.qc.SCALE_RANGE` (the correspondence's
+   ``scale`` check, :func:`~sklearn_gsgw.correspondence.qc.size_outliers`: another unit,
+   such as metres among millimetres, or another bone) is left out of the map (the
+   template, the mean, the shape model and the vertex-wise test), named in a note with its
+   size and the rescaling that undoes it, and listed in ``BoneSideMap.left_out``; when
+   that leaves a group with fewer than two subjects (or no residual degree of freedom),
+   the bone-side is not mapped, with a note. The group tests keep every mesh;
 1. dense correspondence (:class:`~sklearn_gsgw.correspondence.BoneCorrespondence`, the
-   mean template), each side on its own;
+   mean template);
 2. the statistical shape model (:class:`~sklearn_gsgw.shape_model.ShapeModel`: GPA with
    scaling, PCA of the Procrustes coordinates);
 3. the vertex-wise test (:class:`~sklearn_gsgw.stats.VertexwiseGroupTest`: the signed
@@ -14,13 +23,15 @@ group tests used:
    (:func:`~.group_tests.bone_side_seed`).
 
 The map is drawn on the Procrustes mean bone put back in the template's frame (the
-scanner frame of the subject the template was chosen from), in mesh units. The bone-sides
+scanner frame of the subject the template was chosen from), in mesh units: with every
+mapped mesh in one unit, it overlays that subject's scan. The bone-sides
 run in parallel (``n_jobs``), each in one worker. The figures and files are
 :mod:`.report_maps`'s.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -29,13 +40,15 @@ import pandas as pd
 
 from .._parallel import parallel_map
 from ..correspondence import BoneCorrespondence
-from ..correspondence.qc import qc_failures
+from ..correspondence.qc import SCALE_RANGE, qc_failures, relative_sizes, size_outliers
 from ..mesh import repair_mesh
 from ..procrustes import similarity_procrustes
 from ..shape_model import ShapeModel
 from ..stats import VertexwiseGroupTest
+from ..stats.design import encode_covariates
+from .cohort_checks import _unit_factor, _unit_fix
 from .coordinate_systems import map_coordinate_system
-from .group_tests import ALPHA, bone_side_seed
+from .group_tests import ALPHA, MIN_GROUP_SIZE, bone_side_seed
 from .names import bone_sides_as_written, ordered_bones, ordered_sides
 from .spectra import task_mesh
 
@@ -49,6 +62,12 @@ MAP_CHOICES = ("all", "significant")
 N_MODES = 3
 #: The correction of the vertex-wise test.
 CORRECTION = "max"
+#: Columns of ``BoneSideMap.left_out``.
+LEFT_OUT_COLUMNS = ("subject", "mesh", "relative_size", "reason")
+
+
+def _no_left_out() -> pd.DataFrame:
+    return pd.DataFrame(columns=list(LEFT_OUT_COLUMNS))
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,7 +104,9 @@ class BoneSideMap:
     shape_model : ShapeModel
         The fitted model (its modes in its own Procrustes frame).
     qc : DataFrame
-        ``BoneCorrespondence.qc_`` with the ``subject`` of each mesh in front.
+        ``BoneCorrespondence.qc_`` with the ``subject`` of each mesh in front and its
+        ``relative_size`` (``sqrt(area / median area)`` over the bone-side's meshes of
+        the group tests, those left out included) at the end; one row per mapped mesh.
     template : str
         How the template was made, e.g. ``"mean shape of 20 (medoid: subject 90004),
         1,502 vertices"``.
@@ -96,6 +117,9 @@ class BoneSideMap:
         The anatomical coordinate system the files of the meshes declare (3D Slicer's
         ``SPACE=`` tag, :func:`~.coordinate_systems.map_coordinate_system`), which the map
         files declare; None when none declares one.
+    left_out : DataFrame
+        The meshes of the group tests left out of the map for their size (columns
+        ``subject``, ``mesh``, ``relative_size``, ``reason``; empty when none was).
     """
 
     side: str
@@ -125,6 +149,7 @@ class BoneSideMap:
     statistic_name: str
     covariates: tuple
     coordinate_system: str | None = None
+    left_out: pd.DataFrame = dataclasses.field(default_factory=_no_left_out)
 
     @property
     def n_subjects(self) -> int:
@@ -287,23 +312,101 @@ def _read_meshes(tasks, on_invalid) -> list:
     return meshes
 
 
+def _size_reason(size: float) -> str:
+    """Why a mesh ``size`` times the median length is left out, and how to undo it."""
+    how, factor = ("smaller", 1.0 / size) if size < 1 else ("larger", size)
+    low, high = SCALE_RANGE
+    return (f"{size:.3g} times the median length of the bone-side's meshes (outside "
+            f"{low:g}-{high:g}; another unit or another bone?): if in another unit, "
+            f"{_unit_fix(_unit_factor(factor), how, 1)}, or re-export it in the unit of "
+            f"the others (e.g. mm)")
+
+
+def _size_check(plan, solved) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
+    """The relative sizes (n,) of a plan's meshes (from the areas of their spectra), which
+    are kept (bool, n), and the table of those left out (:data:`LEFT_OUT_COLUMNS`)."""
+    areas = [solved.spectra[i].total_area for i in plan.rows]
+    sizes, out = relative_sizes(areas), size_outliers(areas)
+    rows = np.asarray(plan.rows)[out]
+    left_out = pd.DataFrame({"subject": solved.meta["subject"].to_numpy()[rows],
+                             "mesh": [solved.mesh_names[i] for i in rows],
+                             "relative_size": sizes[out],
+                             "reason": [_size_reason(x) for x in sizes[out]]},
+                            columns=list(LEFT_OUT_COLUMNS))
+    return sizes, ~out, left_out
+
+
+def _unmappable(y, kept, covariates) -> str:
+    """Why the kept meshes cannot be mapped (a group of fewer than ``MIN_GROUP_SIZE``, no
+    residual degree of freedom, covariates that cannot be encoded), or ``""``."""
+    labels = np.unique(y)
+    counts = [int(np.count_nonzero(y[kept] == g)) for g in labels]
+    sizes = ", ".join(f"{g}: {c}" for g, c in zip(labels, counts, strict=True))
+    small = [str(g) for g, c in zip(labels, counts, strict=True) if c < MIN_GROUP_SIZE]
+    if small:
+        return (f"group{'s' if len(small) > 1 else ''} {', '.join(small)} "
+                f"{'have' if len(small) > 1 else 'has'} fewer than {MIN_GROUP_SIZE} "
+                f"subjects (group sizes {sizes})")
+    n, n_covariates = int(kept.sum()), 0
+    if covariates is not None:
+        try:
+            n_covariates = encode_covariates(covariates, n).n_columns
+        except ValueError as exc:
+            return str(exc)
+    if n - len(labels) - n_covariates < 1:
+        return (f"{n} subjects leave no residual degree of freedom for {len(labels)} "
+                f"groups and {n_covariates} covariate column(s)")
+    return ""
+
+
+def _left_out_note(plan, left_out: pd.DataFrame, n: int, why: str) -> str:
+    """The note on the meshes of a bone-side left out for their size."""
+    where, k = f"{plan.bone}:{plan.side}", len(left_out)
+    meshes = "; ".join(f"{row.mesh} (subject {row.subject}): {row.reason}"
+                       for row in left_out.itertuples(index=False))
+    if why:
+        return (f"maps: {where} not mapped: {k} of its {n} meshes {'is' if k == 1 else 'are'}"
+                f" of another size and left out ({meshes}), and without "
+                f"{'it' if k == 1 else 'them'} {why}; the group tests keep every mesh")
+    return (f"maps: {where}: {k} of {n} meshes left out of the map (template, mean, shape "
+            f"model and vertex-wise test) for {'its' if k == 1 else 'their'} size, so that "
+            f"the map is in one unit: {meshes}. The map is made of the other {n - k}; the "
+            f"group tests keep every mesh (maps/*_qc.csv lists {'it' if k == 1 else 'them'}"
+            f" as left out)")
+
+
+def _with_sizes(m: BoneSideMap, sizes: np.ndarray, left_out: pd.DataFrame) -> BoneSideMap:
+    qc = m.qc.copy()
+    qc["relative_size"] = sizes
+    return dataclasses.replace(m, qc=qc, left_out=left_out)
+
+
 def run_maps(solved, tested, settings, notes: list) -> dict:
     """The maps of the bone-sides ``settings.maps`` names, ``{(side, bone): BoneSideMap}``
-    in the order of the tables; the bone-sides not mapped and the correspondence checks
-    that failed go to ``notes``."""
+    in the order of the tables; the meshes left out for their size, the bone-sides not
+    mapped and the correspondence checks that failed go to ``notes``."""
     meta = solved.meta
     options = {"n_permutations": settings.n_permutations, "alpha": ALPHA,
                "covariates": settings.covariates, "on_invalid": settings.on_invalid}
-    tasks = []
+    tasks, checks = [], []
     for plan in _chosen(tested, settings, notes):
-        covariates = (meta.iloc[plan.rows][list(settings.covariates)].reset_index(drop=True)
+        sizes, kept, left_out = _size_check(plan, solved)
+        rows = np.asarray(plan.rows)[kept]
+        covariates = (meta.iloc[rows][list(settings.covariates)].reset_index(drop=True)
                       if settings.covariates else None)
-        tasks.append((plan.side, plan.bone, [solved.tasks[i] for i in plan.rows],
-                      meta["subject"].to_numpy()[plan.rows], plan.y, covariates,
+        why = "" if kept.all() else _unmappable(plan.y, kept, covariates)
+        if len(left_out):
+            notes.append(_left_out_note(plan, left_out, len(kept), why))
+        if why:
+            continue
+        tasks.append((plan.side, plan.bone, [solved.tasks[i] for i in rows],
+                      meta["subject"].to_numpy()[rows], np.asarray(plan.y)[kept], covariates,
                       bone_side_seed(settings.entropy, plan.side, plan.bone), options))
+        checks.append((sizes[kept], left_out))
     done = parallel_map(map_bone_side, tasks, n_jobs=settings.n_jobs,
                         verbose=settings.verbose, desc="maps", unit="bone-side")
-    maps = {(m.side, m.bone): m for m in done}
+    maps = {(m.side, m.bone): _with_sizes(m, *check)
+            for m, check in zip(done, checks, strict=True)}
     notes.extend(qc_notes(maps.values()))
     return maps
 

@@ -32,6 +32,7 @@ from .maps import BoneSideMap, group_split
 from .names import bone_label, side_label
 from .report_style import html_figure
 from .report_tables import SIGNIFICANT, Cell, Grid, format_pvalue, html_grid, markdown_grid
+from .sides import POOLED
 
 __all__ = ["make_map_figures", "map_captions", "maps_html", "maps_markdown", "maps_methods"]
 
@@ -131,7 +132,9 @@ def _summary_grid(maps: list, side: str) -> Grid:
         label, effect = max(contrasts, key=lambda c: np.abs(c[1]).max())
         peak = int(np.argmax(np.abs(effect)))
         index.append(bone_label(m.bone))
-        rows.append([Cell(f"{m.n_subjects} ({_sizes(m)})"), Cell(f"{m.n_vertices:,}"),
+        left_out = f"; {len(m.left_out)} left out (size)" if len(m.left_out) else ""
+        rows.append([Cell(f"{m.n_subjects} ({_sizes(m)}){left_out}"),
+                     Cell(f"{m.n_vertices:,}"),
                      Cell(_share_text(m)),
                      Cell(f"{effect[peak]:+.3g} ({label})"),
                      Cell(format_pvalue(float(m.pvalue_corrected.min())),
@@ -157,7 +160,9 @@ def _qc_grid(maps: list, side: str) -> Grid:
         qc, failed = m.qc, m.qc_failed()
         flipped = qc.loc[failed["orientation"], "mesh"].tolist()
         turned = qc.loc[failed["pose"], "mesh"].tolist()
-        sized = qc.loc[failed["scale"], "mesh"].tolist()
+        sized = qc.loc[failed["scale"], "mesh"].tolist() + [
+            f"{row.mesh} (left out: {row.relative_size:.3g}x)"
+            for row in m.left_out.itertuples(index=False)]
         split = group_split(m)
         index.append(bone_label(m.bone))
         rows.append([_worst(qc, "residual", True),
@@ -183,7 +188,9 @@ def _qc_grid(maps: list, side: str) -> Grid:
               f"{MAX_POSE_DEVIATION:g} degrees from the pose most meshes share (a "
               f"half-turned map, or another scanner frame); size: meshes whose scale is "
               f"outside {SCALE_RANGE[0]:g}-{SCALE_RANGE[1]:g} times the median (other units "
-              f"or another bone); coverage: share of the template reached by the "
+              f"or another bone); a mesh whose length sqrt(area / median area) is outside "
+              f"that range is left out of the map before the correspondence (see the "
+              f"notes); coverage: share of the template reached by the "
               f"inverse map, limit {MIN_COVERAGE:g}. Every mesh: maps/<side>_<bone>_qc.csv"]
     return Grid("Bone", index, columns, rows,
                 caption=f"{side_label(side)}: correspondence quality checks", legend=legend)
@@ -210,10 +217,16 @@ def maps_methods(result) -> str:
     where = ", ".join(_where(x) for x in maps)
     choice = result.parameters.get("maps", {}).get("choice", "given")
     choice = choice if isinstance(choice, str) else ", ".join(choice)
+    sides = ("each side on its own" if result.parameters.get("sides") != POOLED else
+             "sides pooled: the left bones mirrored onto the right ones")
+    left_out = sum(len(x.left_out) for x in maps)
+    sizes = (f"; {left_out} mesh{'es' if left_out != 1 else ''} left out, whose length "
+             f"sqrt(area / median area) was outside {SCALE_RANGE[0]:g}-{SCALE_RANGE[1]:g} "
+             f"times the bone-side's median: another unit" if left_out else "")
     return (
         f"Vertex-wise maps ({len(maps)} bone-side{'s' if len(maps) != 1 else ''}: {where}; "
         f"chosen: {choice}). Each bone "
-        f"side's meshes (each side on its own) were put in dense correspondence with a "
+        f"side's meshes ({sides}{sizes}) were put in dense correspondence with a "
         f"template (BoneCorrespondence): the medoid mesh, remeshed to at most 5,000 "
         f"vertices, refined once into the cohort's mean shape by generalized Procrustes "
         f"analysis of the maps onto it that share the cohort's pose; each map a "

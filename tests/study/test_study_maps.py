@@ -18,7 +18,7 @@ from sklearn_gsgw.io import load_mesh, load_point_data, save_mesh
 from sklearn_gsgw.stats import VertexwiseGroupTest
 from sklearn_gsgw.study import run_study, write_report
 from sklearn_gsgw.study.group_tests import bone_side_seed
-from sklearn_gsgw.study.map_files import point_data
+from sklearn_gsgw.study.map_files import point_data, qc_table
 from sklearn_gsgw.study.map_view import plotly_available
 from sklearn_gsgw.study.maps import check_maps, group_split
 
@@ -272,3 +272,77 @@ class _FailedChecks:
 
     def qc_failed(self):
         return qc_failures(self.qc)
+
+
+#: Where the scanner put the bones (mm): the map must lie there, not near the origin.
+SCANNER = np.array([40.0, 25.0, 30.0])
+
+
+def _scanned(n_female, n_male):
+    """Right trapezia in the scanner's frame, and the position of the (clean) medoid."""
+    table = make_carpal_cohort(n_female, n_male, 302, bones=["tpm"], random_state=1,
+                               shape_effect=0.15)
+    table = table[table.side == "R"].reset_index(drop=True)
+    table["mesh"] = [m.with_vertices(m.vertices + SCANNER) for m in table["mesh"]]
+    return table
+
+
+def _in_metres(table, row):
+    """``table`` with the mesh of ``row`` exported in metres."""
+    table = table.copy()
+    mesh = table.at[row, "mesh"]
+    table.at[row, "mesh"] = mesh.with_vertices(mesh.vertices * 1e-3)
+    return table
+
+
+def _overlap(a, b) -> float:
+    """The volume of the intersection of the bounding boxes of a and b over that of a."""
+    low, high = np.maximum(a.min(0), b.min(0)), np.minimum(a.max(0), b.max(0))
+    return float(np.prod(np.clip(high - low, 0, None)) / np.prod(np.ptp(a, axis=0)))
+
+
+def test_a_mesh_in_metres_is_left_out_of_the_map_named_and_listed():
+    table = _scanned(4, 4)
+    row = 3  # 90004, the medoid of the clean cohort: in metres, it was the template
+    subject = table.at[row, "subject"]
+    metres = _in_metres(table, row)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CorrespondenceWarning)  # the QC goes to the notes
+        result = run_study(metres, maps="tpm:R", **STUDY)
+    m = result.maps[("R", "tpm")]
+    assert m.n_subjects == 7 and subject not in m.subjects.tolist()
+    assert f"medoid: subject {subject}" not in m.template and "mean shape of 7" in m.template
+    # the map of the cohort with that mesh removed beforehand
+    clean = run_study(table.drop(index=row), maps="tpm:R", **STUDY).maps[("R", "tpm")]
+    np.testing.assert_allclose(m.effect, clean.effect, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(m.vertices, clean.vertices, rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(m.pvalue_corrected, clean.pvalue_corrected)
+    # the mean bone lies where the millimetre meshes are
+    scans = np.concatenate([mesh.vertices for mesh in table["mesh"].drop(index=row)])
+    assert _overlap(m.vertices, scans) > 0.9
+    # named in a note with its size and the fix; listed as left out
+    note, = [n for n in result.notes if "left out of the map" in n]
+    (size,) = m.left_out["relative_size"]  # against the median of all 8: about 1e-3
+    assert m.left_out["subject"].tolist() == [subject] and size == pytest.approx(1e-3, rel=0.1)
+    assert f"row {row} (subject {subject}): {size:.3g} times the median length" in note
+    assert "mesh.with_vertices(mesh.vertices * 1000)" in note and "other 7" in note
+    written = qc_table(m)
+    assert len(written) == 8 and written["status"].tolist() == ["mapped"] * 7 + ["left out"]
+    assert written["subject"].iloc[-1] == subject
+    assert "mesh.vertices * 1000" in written["reason"].iloc[-1]
+    assert np.all(np.abs(np.log(written["relative_size"].iloc[:7])) < np.log(1.5))
+    # the group tests keep every mesh
+    plain = run_study(metres, **STUDY)
+    np.testing.assert_array_equal(result.results["permutation_p"],
+                                  plain.results["permutation_p"])
+
+
+def test_a_bone_side_whose_group_falls_below_two_without_the_odd_mesh_is_not_mapped():
+    metres = _in_metres(_scanned(2, 4), 0)  # F: 2 subjects, one of them in metres
+    result = run_study(metres, maps="tpm:R", **STUDY)
+    assert result.maps == {}
+    assert result.results["permutation_p"].notna().all()  # the group test ran
+    note, = [n for n in result.notes if "not mapped" in n]
+    assert note.startswith("maps: tpm:R not mapped: 1 of its 6 meshes is of another size")
+    assert "mesh.vertices * 1000" in note
+    assert "group F has fewer than 2 subjects (group sizes F: 1, M: 4)" in note
