@@ -24,7 +24,7 @@ from .._messages import listing
 from .names import DESCRIPTORS, bone_label, side_label
 
 __all__ = ["FLAG_KINDS", "RESOLUTION_SPREAD", "UNIT_FACTORS", "UNIT_LENGTH_FACTOR", "Note",
-           "cohort_flags", "resolution_notes", "unit_notes"]
+           "cohort_flags", "resolution_notes", "unit_factor", "unit_fix", "unit_notes"]
 
 #: Ratio of linear size (square root of the surface-area ratio) within one bone-side from
 #: which the study suspects mixed units. Adult bones of one kind differ by well under 2x
@@ -76,7 +76,7 @@ def _subjects(subjects) -> str:
     return f"subject{'s' if len(subjects) != 1 else ''} {listing(subjects)}"
 
 
-def _unit_factor(factor: float) -> float:
+def unit_factor(factor: float) -> float:
     """``factor`` rounded to the unit ratio of :data:`UNIT_FACTORS` within
     :data:`UNIT_MATCH` of it, else to two significant digits."""
     known = min(UNIT_FACTORS, key=lambda f: abs(np.log(factor / f)))
@@ -85,8 +85,8 @@ def _unit_factor(factor: float) -> float:
     return float(f"{factor:.2g}")
 
 
-def _unit_fix(factor: float, how: str, count: int) -> str:
-    """The rescaling that undoes meshes ``factor`` (rounded by :func:`_unit_factor`) times
+def unit_fix(factor: float, how: str, count: int) -> str:
+    """The rescaling that undoes meshes ``factor`` (rounded by :func:`unit_factor`) times
     ``how`` ("smaller"/"larger") in length than the others: multiply or divide."""
     shown = f"{factor:g}"
     whose = "its" if count == 1 else "their"
@@ -105,7 +105,7 @@ def _by_bone_side(meta: pd.DataFrame, values) -> SeriesGroupBy:
 def _odd_sizes(meta: pd.DataFrame, log_sizes: pd.Series) -> list[str]:
     """Phrases for the meshes whose linear size is more than ``sqrt(UNIT_LENGTH_FACTOR)``
     from the bone-side's median, smaller and larger ones apart and grouped by their factor
-    to the others' median size (:func:`_unit_factor`: an inch mesh and a metre mesh among
+    to the others' median size (:func:`unit_factor`: an inch mesh and a metre mesh among
     millimetres are two phrases), each with its subjects and the rescaling that undoes
     it; none for two meshes (no majority to go by)."""
     if len(log_sizes) < 3:
@@ -118,14 +118,14 @@ def _odd_sizes(meta: pd.DataFrame, log_sizes: pd.Series) -> list[str]:
         factors = np.exp((log_sizes[odd] - typical).abs())
         groups: dict[float, list] = {}
         for index, factor in factors.items():
-            groups.setdefault(_unit_factor(float(factor)), []).append(index)
+            groups.setdefault(unit_factor(float(factor)), []).append(index)
         for unit, members in sorted(groups.items()):
             subjects = sorted(meta.loc[members, "subject"].astype(str))
             count = len(members)
             phrases.append(f"{count} of {len(log_sizes)} meshes {'is' if count == 1 else 'are'} "
                            f"about {_factor(float(factors[members].median()))}x {how} in "
                            f"length than the others ({_subjects(subjects)}): if in another "
-                           f"unit, {_unit_fix(unit, how, count)}")
+                           f"unit, {unit_fix(unit, how, count)}")
     return phrases
 
 

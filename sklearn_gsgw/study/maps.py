@@ -46,7 +46,7 @@ from ..procrustes import similarity_procrustes
 from ..shape_model import ShapeModel
 from ..stats import VertexwiseGroupTest
 from ..stats.design import encode_covariates
-from .cohort_checks import _unit_factor, _unit_fix
+from .cohort_checks import unit_factor, unit_fix
 from .coordinate_systems import map_coordinate_system
 from .group_tests import ALPHA, MIN_GROUP_SIZE, bone_side_seed
 from .names import bone_sides_as_written, ordered_bones, ordered_sides
@@ -318,7 +318,7 @@ def _size_reason(size: float) -> str:
     low, high = SCALE_RANGE
     return (f"{size:.3g} times the median length of the bone-side's meshes (outside "
             f"{low:g}-{high:g}; another unit or another bone?): if in another unit, "
-            f"{_unit_fix(_unit_factor(factor), how, 1)}, or re-export it in the unit of "
+            f"{unit_fix(unit_factor(factor), how, 1)}, or re-export it in the unit of "
             f"the others (e.g. mm)")
 
 

@@ -16,6 +16,7 @@ import os
 import numpy as np
 import pandas as pd
 
+from ..correspondence.qc import relative_sizes
 from .names import bone_label, row_labels
 from .sides import MIRRORED, ORIGINAL_SIDE, POOLED
 
@@ -40,9 +41,7 @@ def _relative_sizes(table: pd.DataFrame, area: np.ndarray, used: np.ndarray) -> 
     keys = list(zip(table["side"].astype(str), table["bone"].astype(str), strict=True))
     for key in dict.fromkeys(keys):
         rows = np.flatnonzero(np.array([k == key for k in keys]) & used)
-        median = np.median(area[rows]) if len(rows) else np.nan
-        if median > 0:
-            sizes[rows] = np.sqrt(area[rows] / median)
+        sizes[rows] = relative_sizes(area[rows])
     return sizes
 
 
