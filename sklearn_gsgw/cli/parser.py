@@ -44,6 +44,12 @@ def _positive_int(text: str) -> int:
     return _checked_int(text, "a positive integer", lambda value: value >= 1)
 
 
+def _n_components(text: str) -> int | str:
+    if text.strip().lower() == "auto":
+        return "auto"
+    return _checked_int(text, "a positive integer or auto", lambda value: value >= 1)
+
+
 def _n_jobs(text: str) -> int:
     return _checked_int(text, "a positive integer or -1 (all cores)",
                         lambda value: value >= 1 or value == -1)
@@ -113,10 +119,12 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
     parser.add_argument("--n-jobs", type=_n_jobs, default=-1, metavar="N",
                         help="parallel worker processes for the spectra; -1 = all cores "
                              "(default: -1)")
-    parser.add_argument("--n-components", type=_positive_int, default=10, metavar="N",
-                        help="PCA components before each test, capped at n - g and the rank "
-                             "(default: 10; the paper's 18 leaves 20 subjects one residual "
-                             "degree of freedom and almost no power)")
+    parser.add_argument("--n-components", type=_n_components, default="auto", metavar="N",
+                        help="PCA components before each test, capped at n - g - c and the "
+                             "rank (default: auto, the most up to 10 whose MANOVA F keeps 5 "
+                             "denominator degrees of freedom: 10 for 20 subjects, 4 for 5 + "
+                             "5; the paper's 18 leaves 20 subjects one residual degree of "
+                             "freedom and almost no power)")
     parser.add_argument("--seed", type=int, default=0, metavar="N",
                         help="random seed of the permutation tests (default: 0)")
     parser.add_argument("--sensitivity", type=_bone_side, default="auto", metavar="BONE:SIDE",

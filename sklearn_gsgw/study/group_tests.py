@@ -17,11 +17,13 @@ import pandas as pd
 from ..stats import MANOVA_ROWS, DispersionTest, GroupShapeTest, max_manova_features
 from ..stats.design import encode_covariates
 from ..stats.design import model_formula as _formula
+from ..stats.manova import f_approximation
 from ..stats.rank_capped_pca import RankCappedPCA
 from .names import bone_label, ordered_bones, ordered_sides, side_label
 
-__all__ = ["ALPHA", "TESTS", "Outcome", "PlannedTest", "dispersion_check", "model_formula",
-           "n_components_cap", "plan_tests", "run_test"]
+__all__ = ["ALPHA", "AUTO_N_COMPONENTS", "MIN_DEN_DF", "TESTS", "Outcome", "PlannedTest",
+           "auto_n_components", "dispersion_check", "model_formula", "n_components_cap",
+           "plan_tests", "run_test"]
 
 #: ``run_study(test=...)``: the MANOVA after PCA, or PERMANOVA on the descriptor matrix.
 TESTS = ("manova", "permanova")
@@ -31,6 +33,15 @@ MIN_GROUP_SIZE = 2
 
 #: Significance level of the report's marks and of the dispersion warning.
 ALPHA = 0.05
+
+#: A MANOVA F with fewer denominator degrees of freedom than this is marked ``[df]``: its
+#: critical value is large (F(0.95; 4, 4) = 6.4, F(0.95; 4, 1) = 225, against 2.4 in
+#: the limit), and its p
+#: rests on normality.
+MIN_DEN_DF = 5
+
+#: ``n_components="auto"`` takes at most this many PCA components.
+AUTO_N_COMPONENTS = 10
 
 #: The dispersion warning's imbalance: the largest group has at least this many times the
 #: members of the smallest (:meth:`~sklearn_gsgw.stats.DispersionTest.imbalance_warning`).
@@ -152,6 +163,39 @@ def n_components_cap(n_components, n_samples, n_groups, n_features=None, n_covar
     return int(cap if n_features is None else min(cap, n_features))
 
 
+def auto_n_components(n_samples: int, n_groups: int, n_covariates: int = 0,
+                      statistic: str = "wilks") -> int:
+    """The PCA size of ``n_components="auto"``: the most components ``p``, at most
+    :data:`AUTO_N_COMPONENTS`, whose F approximation of ``statistic`` keeps at least
+    :data:`MIN_DEN_DF` denominator degrees of freedom (at least 1 component).
+
+    The F of ``p`` components has ``v - p + 1`` denominator degrees of freedom for two
+    groups (``v = n - g - c``; Rao's approximation of Wilks' lambda, and the other
+    statistics, for more: :func:`~sklearn_gsgw.stats.manova.f_approximation`). As ``p``
+    nears ``v`` the critical F grows without bound and both the F and the permutation
+    test lose their power, so a cohort of a few subjects gets fewer components than
+    :data:`AUTO_N_COMPONENTS` (5 + 5 subjects: 4).
+
+    Examples
+    --------
+    >>> from sklearn_gsgw.study.group_tests import auto_n_components
+    >>> auto_n_components(20, 2), auto_n_components(10, 2), auto_n_components(10, 2, 1)
+    (10, 4, 3)
+    """
+    v = n_samples - n_groups - n_covariates
+    sizes = [p for p in range(1, min(AUTO_N_COMPONENTS, v) + 1)
+             if f_approximation(statistic, p, n_groups - 1, v)[1] >= MIN_DEN_DF]
+    return max(sizes, default=1)
+
+
+def requested_n_components(n_components, n_samples: int, n_groups: int,
+                           n_covariates: int = 0, statistic: str = "wilks") -> int:
+    """``n_components`` itself, or :func:`auto_n_components` for ``"auto"``."""
+    if n_components == "auto":
+        return auto_n_components(n_samples, n_groups, n_covariates, statistic)
+    return int(n_components)
+
+
 def subject_rows(meta, side, bone) -> np.ndarray:
     """Row positions of one bone-side, ordered by subject (so results ignore the table order)."""
     rows = np.flatnonzero((meta["side"] == side).to_numpy() & (meta["bone"] == bone).to_numpy())
@@ -187,6 +231,25 @@ def _untestable(labels, counts, n_samples, n_covariates) -> str:
     return ""
 
 
+def _pca_note(k, requested, n_components, n_features, n_samples, counts, n_covariates,
+              statistic) -> str:
+    """The note of a test whose PCA takes fewer components than asked (or than "auto"'s
+    :data:`AUTO_N_COMPONENTS`), saying why; "" otherwise."""
+    n_groups = len(counts)
+    df_resid = n_samples - n_groups - n_covariates
+    if k and k < requested:
+        pair = (f", smallest pair of groups {np.sort(counts)[:2].sum()}" if n_groups >= 3
+                else "")
+        defined = ("" if max_manova_features(n_samples, n_groups, n_covariates, statistic)
+                   == df_resid else f", {statistic}'s F defined up to {df_resid - 1}")
+        return (f"PCA components capped at {k} (n - g - c = {df_resid}{defined}{pair}, "
+                f"{n_features} features)")
+    if k and n_components == "auto" and k < AUTO_N_COMPONENTS:
+        return (f"PCA components: {k} (auto: the most, up to {AUTO_N_COMPONENTS}, whose F "
+                f"keeps {MIN_DEN_DF} denominator degrees of freedom; n - g - c = {df_resid})")
+    return ""
+
+
 def plan_tests(meta, features, group_column, n_components, *, covariates=(),
                test="manova", statistic="wilks") -> list[PlannedTest]:
     """One :class:`PlannedTest` per (side, bone, descriptor), sides and bones in table order.
@@ -204,20 +267,13 @@ def plan_tests(meta, features, group_column, n_components, *, covariates=(),
             n_covariates, why = _covariate_columns(meta, rows, covariates)
             why = why or _untestable(labels, counts, len(rows), n_covariates)
             sizes = ";".join(f"{a}:{c}" for a, c in zip(labels, counts, strict=True))
+            requested = (0 if why or test != "manova" else requested_n_components(
+                n_components, len(rows), len(labels), n_covariates, statistic))
             for key, X in features.items():
-                note, k = why, 0
-                if not why and test == "manova":
-                    k = n_components_cap(n_components, len(rows), len(labels), X.shape[1],
-                                         n_covariates, counts, statistic)
-                    if k < n_components:
-                        pair = (f", smallest pair of groups {np.sort(counts)[:2].sum()}"
-                                if len(labels) >= 3 else "")
-                        df_resid = len(rows) - len(labels) - n_covariates
-                        defined = ("" if max_manova_features(len(rows), len(labels),
-                                                             n_covariates, statistic) == df_resid
-                                   else f", {statistic}'s F defined up to {df_resid - 1}")
-                        note = (f"PCA components capped at {k} (n - g - c = "
-                                f"{df_resid}{defined}{pair}, {X.shape[1]} features)")
+                k = (n_components_cap(requested, len(rows), len(labels), X.shape[1],
+                                      n_covariates, counts, statistic) if requested else 0)
+                note = why or _pca_note(k, requested, n_components, X.shape[1], len(rows),
+                                        counts, n_covariates, statistic)
                 plan.append(PlannedTest(side=side, bone=bone, descriptor=key, rows=rows, y=y,
                                         n_groups=len(labels), group_sizes=sizes,
                                         n_components=k, note=note, testable=not why))

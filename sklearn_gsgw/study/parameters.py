@@ -52,7 +52,7 @@ RUN_STUDY_CONSTRAINTS = {
     "random_state": ["random_state", np.random.Generator],
     "n_eigs": _at_least(2),
     "resolution": _at_least(1),
-    "n_components": _at_least(1),
+    "n_components": [Options({"auto"}), *_at_least(1)],
     "n_permutations": _at_least(1),
     "statistic": [Options(STATISTICS)],
     "sensitivity": [Options({"auto"}), "array-like", None],
@@ -85,7 +85,7 @@ class StudySettings:
     descriptors: tuple[str, ...]
     n_eigs: int
     resolution: int
-    n_components: int
+    n_components: int | str
     n_permutations: int
     statistic: str
     seed: int | None
@@ -190,7 +190,8 @@ def study_settings(*, group_column, covariates, descriptors, n_eigs, resolution,
     return StudySettings(
         group_column=group_column, covariates=tuple(covariates),
         descriptors=check_descriptors(descriptors), n_eigs=int(n_eigs),
-        resolution=int(resolution), n_components=int(n_components),
+        resolution=int(resolution),
+        n_components=n_components if n_components == "auto" else int(n_components),
         n_permutations=int(n_permutations), statistic=statistic, seed=seed,
         entropy=np.random.SeedSequence(seed).entropy, sensitivity=_pair(sensitivity),
         sensitivity_resolutions=_axis("sensitivity_resolutions", sensitivity_resolutions, 1),

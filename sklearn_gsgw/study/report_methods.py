@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from .group_tests import ALPHA, IMBALANCE_RATIO
+from .group_tests import ALPHA, AUTO_N_COMPONENTS, IMBALANCE_RATIO
 from .mesh_qc import inputs_methods
 from .names import DESCRIPTORS, bone_label, side_label
 from .result import StudyResult
@@ -62,8 +62,12 @@ def _test_methods(p: dict, sizes, schemes: str) -> str:
                 f"{scheme}) with {permutations}. Effect sizes: R^2 of the group term and "
                 f"the standardized effect Z (the standard deviate of log pseudo-F among the "
                 f"relabelings)." + dispersion.format("Euclidean distances of the same matrix"))
+    size = (f"at most {AUTO_N_COMPONENTS} components, fewer where the MANOVA F would keep "
+            f"fewer than {MIN_DEN_DF} denominator degrees of freedom (n_components = auto; "
+            f"each test's size is in results.csv)" if p["n_components"] == "auto"
+            else f"{p['n_components']} components")
     return (f"For every side, bone and descriptor the descriptor matrix was reduced by PCA "
-            f"to {p['n_components']} components (whitened; capped at n - g - c and at the "
+            f"to {size} (whitened; capped at n - g - c and at the "
             f"numerical rank), then tested for a {groups}by "
             f"{'MANCOVA' if covariates else 'one-way MANOVA'} ({p['statistic']} statistic, "
             f"F approximation; F tests with fewer than {MIN_DEN_DF} denominator degrees of "

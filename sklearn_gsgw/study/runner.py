@@ -77,7 +77,7 @@ def run_study(
     descriptors: Sequence[str] = DEFAULT_DESCRIPTORS,
     n_eigs: int = 31,
     resolution: int = 30,
-    n_components: int = 10,
+    n_components: int | str = "auto",
     n_permutations: int = 1000,
     statistic: str = "wilks",
     random_state=0,
@@ -106,10 +106,11 @@ def run_study(
     is tested for a difference between the groups of ``group_column`` by
     :class:`~sklearn_gsgw.stats.GroupShapeTest`:
 
-    - ``test="manova"``: the matrix goes through ``RankCappedPCA(n_components)``
-      (capped at ``n - g - c`` for g groups and c encoded covariate columns, and at the numerical
-      rank, with a note), then the MANOVA (MANCOVA with covariates) p-value and the
-      permutation p-value (label permutation; Freedman-Lane with covariates);
+    - ``test="manova"``: the matrix goes through ``RankCappedPCA(n_components)`` (for
+      ``"auto"`` the size below; capped at ``n - g - c`` for g groups and c encoded
+      covariate columns, and at the numerical rank, with a note), then the MANOVA
+      (MANCOVA with covariates) p-value and the permutation p-value (label permutation;
+      Freedman-Lane with covariates);
     - ``test="permanova"``: PERMANOVA on the Euclidean distances of the descriptor
       matrix itself, without PCA (p may exceed n), with its permutation p-value
       (``manova_p`` is NaN).
@@ -140,10 +141,14 @@ def run_study(
         Eigenpairs per mesh for the descriptors (including lambda_1 = 0), at least 2.
     resolution : int, default=30
         GSGW resolution R; p = (R+1)(R+2)/2 - 1 features.
-    n_components : int, default=10
+    n_components : int or "auto", default="auto"
         PCA components per MANOVA, capped at ``n - g - c`` and at the numerical rank.
-        The paper uses 18 with 20 subjects, which leaves the MANOVA one residual degree
-        of freedom (n - g - p + 1 = 1); pass 18 to reproduce its setting
+        ``"auto"`` takes the most components, at most 10, whose MANOVA F keeps at least
+        5 denominator degrees of freedom (``v - p + 1 >= 5`` for two groups, ``v = n - g
+        - c``: 10 components for 20 subjects in two groups, 4 for 5 + 5), with a note
+        where that is fewer than 10: near ``p = v`` the F and the permutation test have
+        almost no power. The paper uses 18 with 20 subjects, which leaves the MANOVA one
+        residual degree of freedom (n - g - p + 1 = 1); pass 18 to reproduce its setting
         (docs/study.md compares the two).
     n_permutations : int, default=1000
         Permutations B of each test; the permutation p-value is

@@ -43,6 +43,7 @@ from .group_tests import (
     n_components_cap,
     pairwise_table,
     plan_tests,
+    requested_n_components,
     run_test,
     subject_rows,
 )
@@ -372,12 +373,14 @@ def run_sensitivity(solved: Solved, settings: StudySettings, notes: list):
     meta = solved.meta
     rows = subject_rows(meta, *settings.sensitivity)
     y = meta[settings.group_column].to_numpy()[rows]
+    n_groups = len(np.unique(y))
+    n_components = requested_n_components(settings.n_components, len(rows), n_groups,
+                                          statistic=settings.statistic)
     table, cv, sizes = sensitivity_grid(
         [solved.spectra[i] for i in rows], y, resolutions=settings.sensitivity_resolutions,
-        n_eigs=settings.sensitivity_n_eigs, n_components=settings.n_components,
+        n_eigs=settings.sensitivity_n_eigs, n_components=n_components,
         statistic=settings.statistic)
-    notes.extend(grid_cap_notes(sizes, n_components_cap(settings.n_components, len(rows),
-                                                        len(np.unique(y)),
+    notes.extend(grid_cap_notes(sizes, n_components_cap(n_components, len(rows), n_groups,
                                                         statistic=settings.statistic)))
     return table, cv
 

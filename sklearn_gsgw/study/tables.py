@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ..stats import correct_pvalues
-from .group_tests import ALPHA
+from .group_tests import ALPHA, AUTO_N_COMPONENTS, MIN_DEN_DF
 from .names import DESCRIPTORS, bone_label, side_label
 
 __all__ = ["FLAG_TEXTS", "METHODS", "MIN_DEN_DF", "add_corrections", "design_notes",
@@ -19,11 +19,6 @@ TEST_COLUMNS = {
 }
 METHODS = {"holm": "Holm", "fdr_bh": "BH"}
 
-#: A MANOVA whose F has fewer denominator degrees of freedom than this is flagged
-#: (``few_df``): its p then rests on multivariate normality with almost nothing left to
-#: estimate the within-group covariance (one outlying subject can decide it). The study's
-#: cap ``n - g - c`` on the PCA gives 1 with Wilks' F for two groups.
-MIN_DEN_DF = 5
 
 #: The text a cohort flag adds to the ``note`` column, by kind.
 FLAG_TEXTS = {"units": "units? surface areas span an implausible range (see the notes)",
@@ -79,17 +74,23 @@ def side_tables(results: pd.DataFrame, test: str = "manova"):
     return tables, corrected
 
 
-def test_cap_notes(results: pd.DataFrame, n_components: int) -> list[str]:
-    """Summarize the tests whose PCA used fewer than ``n_components`` components."""
+def test_cap_notes(results: pd.DataFrame, n_components) -> list[str]:
+    """Summarize the tests whose PCA used fewer than ``n_components`` components (for
+    ``"auto"``, fewer than :data:`~.group_tests.AUTO_N_COMPONENTS`)."""
     tested = results[results["manova_p"].notna()]
-    capped = tested[tested["n_components"] < n_components]
+    auto = n_components == "auto"
+    asked = AUTO_N_COMPONENTS if auto else n_components
+    capped = tested[tested["n_components"] < asked]
     if capped.empty:
         return []
     sizes = "/".join(map(str, sorted(capped["n_components"].unique())))
-    return [f"PCA components capped at {sizes} instead of {n_components} in {len(capped)} of "
-            f"{len(tested)} test{'' if len(tested) == 1 else 's'} (at most n - g - c, and at "
-            f"most the descriptor matrix's "
-            f"numerical rank; see the note column of results.csv)"]
+    why = (f"n_components='auto': the most, up to {asked}, whose MANOVA F keeps "
+           f"{MIN_DEN_DF} denominator degrees of freedom, so that few subjects do not "
+           "leave the tests without power; " if auto else "")
+    return [f"PCA components {'lowered' if auto else 'capped'} to {sizes} instead of {asked} "
+            f"in {len(capped)} of {len(tested)} test{'' if len(tested) == 1 else 's'} ({why}"
+            "at most n - g - c, and at most the descriptor matrix's numerical rank; see the "
+            "note column of results.csv)"]
 
 
 def group_sizes_text(sizes: str) -> str:

@@ -69,6 +69,8 @@ def test_python_dash_m_runs_the_command_line():
     ["study", "x", "--test", "anova"],
     ["demo", "--n-permutations", "0"],
     ["demo", "--n-jobs", "zero"],
+    ["demo", "--n-components", "0"],
+    ["demo", "--n-components", "automatic"],
     ["study", "x", "--metadata", "m.csv", "--descriptors", "gsgw,nope"],
     ["describe"],
 ])
@@ -223,6 +225,9 @@ def test_demo_quick_writes_the_full_report(tmp_path, capsys):
     results = pd.read_csv(out / "results.csv")
     assert len(results) == 2 * 9 * 4
     assert set(results["descriptor"]) == {"gsgw", "gps", "gsgw_unit_area", "gsgw_normalized"}
+    # 20 subjects of two groups: the default PCA size ("auto") is the paper-style 10
+    assert (results["n_components"] == 10).all()
+    assert '"n_components": "auto"' in (out / "parameters.json").read_text()
     assert "Right wrist" in stdout and "Left wrist" in stdout and "timings:" in stdout
     capitate = [line for line in stdout.splitlines() if line.startswith("Capitate")]
     assert len(capitate) == 2  # one row per side: 4 descriptors, MANOVA p / permutation p

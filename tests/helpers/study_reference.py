@@ -50,12 +50,17 @@ def study_manova_pvalue(result, row, group_column="sex"):
 
 def sensitivity_pvalues(result, side, bone, group_column="sex"):
     """The study's sensitivity grid of one bone-side recomputed point by point: the seed
-    GSGW at that resolution and eigenvalue count, PCA capped at n - g (and at the matrix's
-    rank), statsmodels' MANOVA p; a DataFrame laid out as ``result.sensitivity``."""
+    GSGW at that resolution and eigenvalue count, PCA of the study's size (``"auto"``
+    computed here from its rule) capped at n - g (and at the matrix's rank), statsmodels'
+    MANOVA p; a DataFrame laid out as ``result.sensitivity``."""
     rows = bone_side_rows(result, side, bone)
     spectra = [result.spectra[i] for i in rows]
     y = result.meta[group_column].to_numpy()[rows]
-    n_components = min(result.parameters["n_components"], len(rows) - len(np.unique(y)))
+    asked, v = result.parameters["n_components"], len(rows) - len(np.unique(y))
+    if asked == "auto":  # two groups: the most p <= 10 whose F keeps v - p + 1 >= 5 df
+        assert len(np.unique(y)) == 2
+        asked = max(1, min(10, v - 4))
+    n_components = min(asked, v)
     statistic = result.parameters.get("statistic", "wilks")
     grid = result.sensitivity
 

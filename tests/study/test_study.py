@@ -35,8 +35,10 @@ from tests.helpers.study_reference import study_manova_pvalue
 from tests.helpers.tables import read_csv_exact
 
 SMALL = dict(n_female=4, n_male=4, n_vertices=302, bones=["cap", "ham", "lun"])
+# n_components=10 as asked for: these tests check the cap at n - g (auto's smaller size
+# is tested in test_study_small_n.py)
 SMALL_RUN = dict(n_permutations=99, resolution=15, sensitivity_resolutions=(5, 10, 15),
-                 sensitivity_n_eigs=(11, 21, 31))
+                 sensitivity_n_eigs=(11, 21, 31), n_components=10)
 
 
 @pytest.fixture(scope="module")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import time
+import warnings
 from math import comb
 
 import numpy as np
@@ -27,7 +28,7 @@ QUICK = dict(n_permutations=999, resolution=10, n_eigs=16)
 def two_by_two(tmp_path_factory):
     """2 women and 2 men, three bones: every test is exact over C(4, 2) = 6 relabelings."""
     table = make_carpal_cohort(n_female=2, n_male=2, n_vertices=202, bones=["cap", "ham", "lun"])
-    result = run_study(table, **QUICK)
+    result = run_study(table, **QUICK, n_components=10)  # capped at n - g = 2 (auto: 1)
     out = tmp_path_factory.mktemp("two_by_two")
     files = write_report(result, out)
     return result, files
@@ -271,3 +272,52 @@ def test_the_no_difference_expectation_of_the_effect_size_is_shown_beside_it():
     outcome = Outcome(n_components=10, rank=10, statistic=0.5, manova_p=0.5, permutation_p=0.5,
                       z=0.0, r2=np.nan, df_num=10.0, df_den=9.0, min_p=0.001)
     assert result_row(Planned, outcome, "shape ~ sex", 0)["effect_null"] == pytest.approx(10 / 19)
+
+
+def _statsmodels_wilks_den_df(p: int, n_per_group: int, n_groups: int) -> float:
+    """Den DF of Wilks' lambda in statsmodels' MANOVA of p random features."""
+    from statsmodels.multivariate.manova import MANOVA
+
+    rng = np.random.default_rng(p)
+    y = np.repeat(np.arange(n_groups), n_per_group)
+    data = pd.DataFrame(rng.normal(size=(len(y), p)), columns=[f"x{i}" for i in range(p)])
+    data["g"] = y.astype(str)
+    formula = " + ".join(data.columns[:-1]) + " ~ g"
+    with warnings.catch_warnings():  # statsmodels' Hotelling-Lawley row at v - p = 1
+        warnings.simplefilter("ignore", RuntimeWarning)
+        stat = MANOVA.from_formula(formula, data).mv_test().results["g"]["stat"]
+    return float(stat.loc["Wilks' lambda", "Den DF"])
+
+
+@pytest.mark.parametrize("n_per_group, n_groups", [(3, 2), (5, 2), (6, 2), (10, 2), (4, 3),
+                                                   (6, 3), (3, 4)])
+def test_auto_n_components_is_the_most_components_whose_f_keeps_five_df(n_per_group, n_groups):
+    from sklearn_gsgw.study.group_tests import auto_n_components
+
+    n = n_per_group * n_groups
+    k = auto_n_components(n, n_groups)
+    v = n - n_groups
+    assert 1 <= k <= min(10, v)
+    if k < 10 and k < v:  # one more component would leave fewer than 5 denominator df
+        assert _statsmodels_wilks_den_df(k + 1, n_per_group, n_groups) < 5
+    if k > 1 or v >= 5:
+        assert _statsmodels_wilks_den_df(k, n_per_group, n_groups) >= 5
+    if n_groups == 2:  # Hotelling: v - p + 1 >= 5
+        assert k == max(1, min(10, v - 4))
+
+
+def test_the_default_pca_size_leaves_a_small_cohort_its_power():
+    table = make_carpal_cohort(n_female=5, n_male=5, n_vertices=202, bones=["cap"])
+    run = dict(descriptors=("gsgw_unit_area",), sides="pooled", n_permutations=199,
+               sensitivity=None, **{k: v for k, v in QUICK.items() if k != "n_permutations"})
+    auto = run_study(table, **run)
+    row = auto.results.iloc[0]
+    # 10 subjects, 2 groups: 4 components (F on 4 and 5 df), not the n - g = 8 that
+    # n_components=10 is capped at (F on 8 and 1 df)
+    assert row["n_components"] == 4 and row["df_den"] == 5 and not row["few_df"]
+    assert row["note"].startswith("PCA components: 4 (auto:")
+    assert any("lowered to 4 instead of 10" in note for note in auto.notes)
+    assert auto.parameters["n_components"] == "auto"
+    capped = run_study(table, **run, n_components=10).results.iloc[0]
+    assert capped["n_components"] == 8 and capped["df_den"] == 1 and capped["few_df"]
+    assert row["manova_p"] < 0.05 < capped["manova_p"]
