@@ -6,6 +6,9 @@ stopped.
   U+FFFD and any character the stream cannot encode escaped;
 - :func:`sigterm_raises`: SIGTERM raised as :class:`Terminated` while a command runs, so
   that its workers are stopped and its files closed;
+- :func:`end_stuck_shutdown`: after an interrupt has been reported, a watchdog that ends
+  the process with its exit status if the interpreter's shutdown has not finished within
+  :data:`SHUTDOWN_GRACE` seconds;
 - :func:`silence_stdout`: after a broken pipe (``gsgw describe m.vtk | head -1``), point
   stdout at the null device so that the interpreter's final flush stays quiet (the
   recipe of the Python documentation's note on SIGPIPE);
@@ -30,12 +33,16 @@ from .._messages import listing
 from ..mesh import MeshCheckError, check_mesh
 from .names import DESCRIPTORS
 
-__all__ = ["Terminated", "described_check", "maps_line", "repaired_lines", "say",
-           "sigterm_raises", "silence_stdout", "skipped_lines", "unmatched_line",
-           "write_abort_files"]
+__all__ = ["SHUTDOWN_GRACE", "Terminated", "described_check", "end_stuck_shutdown",
+           "maps_line", "repaired_lines", "say", "sigterm_raises", "silence_stdout",
+           "skipped_lines", "unmatched_line", "write_abort_files"]
 
 #: Items a summary line names before "and k more".
 SHOWN = 3
+
+#: Seconds an interrupted run's shutdown (worker processes, temporary folders, the
+#: interpreter's exit) may take before :func:`end_stuck_shutdown` ends the process.
+SHUTDOWN_GRACE = 10.0
 
 
 def say(text: str, stream=None) -> None:
@@ -177,6 +184,54 @@ def sigterm_raises():
         yield
     finally:  # None: a handler not set from Python (an embedding program's); keep ours off
         signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
+def end_stuck_shutdown(status: int, prog: str, seconds: float = SHUTDOWN_GRACE,
+                       ) -> threading.Timer:
+    """Start a daemon watchdog that ends the process with ``status`` if it is still alive
+    ``seconds`` from now.
+
+    Called once an interrupt (Ctrl-C, SIGTERM) has been reported, just before the process
+    exits: the interpreter's shutdown (the atexit handlers, joblib's worker processes and
+    temporary folders, the garbage collector) then runs as usual, and if it blocks, e.g.
+    on a lock that the interrupt left held, the watchdog writes one line on stderr's file
+    descriptor (not through ``sys.stderr``, whose lock a blocked thread may hold) and calls
+    ``os._exit(status)``. A shutdown that finishes in time ends the process, and the
+    watchdog with it, since its thread is a daemon. The watchdog needs a running Python
+    thread, so it covers a shutdown blocked before the interpreter stops its threads (the
+    atexit handlers and what they collect), not one blocked after.
+
+    Parameters
+    ----------
+    status : int
+        The exit status of the process (130 for Ctrl-C, 143 for SIGTERM).
+    prog : str
+        The program's name, which starts the line.
+    seconds : float, default=SHUTDOWN_GRACE
+        The time the shutdown is given.
+
+    Returns
+    -------
+    threading.Timer
+        The started watchdog (``cancel()`` disarms it).
+    """
+    def end() -> None:
+        line = (f"{prog}: the shutdown did not finish within {seconds:g} s; exiting "
+                "without waiting for it\n")
+        try:
+            fd = sys.stderr.fileno()
+        except (AttributeError, OSError, ValueError):  # no stderr, or one without a descriptor
+            fd = 2
+        try:
+            os.write(fd, line.encode("ascii", "backslashreplace"))
+        except OSError:
+            pass
+        os._exit(status)
+
+    watchdog = threading.Timer(seconds, end)
+    watchdog.daemon = True
+    watchdog.start()
+    return watchdog
 
 
 #: The options of ``gsgw describe`` that repair a mesh (the hints of a MeshCheckError).
