@@ -26,6 +26,10 @@ Its modules:
   summary, the files of a run that stops);
 - :mod:`~sklearn_gsgw.cli.entry`: :func:`main`, which parses, runs the command and turns
   its errors into the exit status.
+
+The ``gsgw`` console script is :func:`sklearn_gsgw.__main__.run`: it imports this package
+(a Ctrl-C during the imports is status 130 too) and, after an interrupt, ends a shutdown
+that blocks (:func:`~sklearn_gsgw.study.console.end_stuck_shutdown`).
 """
 
 from .entry import main

@@ -1,11 +1,12 @@
-"""The console script's entry point :func:`main`: parse, run the command, set the exit status.
+"""The command line's :func:`main`: parse, run the command, set the exit status.
 
 :func:`main` parses the options (a usage error is argparse's status 2), runs the command
 of :data:`COMMANDS`, and turns what it raises into the exit status and one message on
 stderr: the project's input errors (``ValueError``, ``OSError``) 1, a broken pipe on
 stdout 1 without a message, Ctrl-C 130 and SIGTERM 143. Any other exception propagates.
 The clock of the ``start-up`` timing starts on this module's first line, before the
-imports that the command line needs.
+imports that the command line needs. The ``gsgw`` process (the console script and
+``python -m sklearn_gsgw``) runs :func:`main` through :func:`sklearn_gsgw.__main__.run`.
 """
 
 # ruff: noqa: E402 (the clock starts before the imports, which are the start-up time)
