@@ -121,8 +121,9 @@ def _add_run_options(parser: argparse.ArgumentParser, *, default_out: str) -> No
                         help="random seed of the permutation tests (default: 0)")
     parser.add_argument("--sensitivity", type=_bone_side, default="auto", metavar="BONE:SIDE",
                         help="bone-side of the parameter-sensitivity grid, e.g. ham:R or "
-                             "hamate:right, or none (default: auto, the right hamate when "
-                             "testable, as in the paper, else the first testable bone-side)")
+                             "hamate:right (one not in the data is refused before the run), "
+                             "or none (default: auto, the right hamate when testable, as in "
+                             "the paper, else the first testable bone-side)")
     parser.add_argument("--maps", type=_maps, nargs="?", const="significant", default=None,
                         metavar="WHICH",
                         help="also map where the groups differ on each bone (dense "

@@ -163,9 +163,10 @@ def run_study(
         Bone-side of the parameter-sensitivity grid; None skips the grid. ``"auto"`` is
         the right hamate when its groups can be tested (the paper's Fig. 10), else the
         first bone-side whose groups can (two or more of at least 2 subjects), in the
-        order of the tables. The grid is skipped with a note when that bone-side is
-        absent or untestable, with fewer than 3 eigenvalues, and with covariates or
-        PERMANOVA (the grid is the one-way MANOVA).
+        order of the tables. A given bone-side that the table does not hold is refused
+        (ValueError). The grid is skipped with a note when the bone-side is untestable,
+        with fewer than 3 eigenvalues, and with covariates or PERMANOVA (the grid is the
+        one-way MANOVA).
     sensitivity_resolutions : sequence of int, default=(5, 10, 15, 20, 25, 30)
         The grid's resolutions R (rows).
     sensitivity_n_eigs : sequence of int or None, default=None
@@ -237,8 +238,9 @@ def run_study(
         For a bad parameter, a table without a required column, a subject with several
         meshes of one side and bone, subjects without a group (or covariate) value
         (listed), group or covariate labels that differ only in case, invisible
-        characters or Unicode compatibility forms (both spellings shown), the same mesh
-        in two rows, or a bad mesh under ``on_error="fail"``.
+        characters or Unicode compatibility forms (both spellings shown), a ``maps`` or
+        ``sensitivity`` bone-side that the table does not hold, the same mesh in two
+        rows, or a bad mesh under ``on_error="fail"``.
     StudyAbortedError
         A ValueError, when the study stops after it has checked or solved the meshes:
         every mesh failing under ``"skip"``, no testable bone-side at all (before any

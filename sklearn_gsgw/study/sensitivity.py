@@ -183,17 +183,27 @@ def choose_sensitivity(table: pd.DataFrame, settings):
     groups can (sides R, L, then others; the known carpals first, then alphabetically),
     else no grid, with a note. A given (side, bone) is matched by
     :func:`~.names.bone_sides_as_written` (``("right", "cap")`` selects the table's
-    ``("R", "capitate")``); one the table does not hold is kept, and the grid is skipped
-    later with a note naming the bone-sides present.
+    ``("R", "capitate")``); one the table does not hold is refused, before any mesh is
+    read. A given bone-side that the table holds but whose groups turn out untestable
+    skips the grid later, with a note.
 
     Returns
     -------
     settings : StudySettings
     notes : list of str
+
+    Raises
+    ------
+    ValueError
+        For a given bone-side that the table does not hold, naming those it holds.
     """
     if isinstance(settings.sensitivity, tuple):
-        present = zip(table["side"], table["bone"], strict=True)
+        present = list(zip(table["side"].astype(str), table["bone"].astype(str), strict=True))
         (pair,) = bone_sides_as_written([settings.sensitivity], present)
+        if pair not in set(present):
+            side, bone = pair
+            raise ValueError(f"sensitivity: bone-side {bone}:{side} not in the table "
+                             f"(BONE:SIDE of the meshes: {_present(table)})")
         return dataclasses.replace(settings, sensitivity=pair), []
     if settings.sensitivity != "auto":
         return settings, []

@@ -207,3 +207,39 @@ def test_maps_and_sensitivity_take_a_bone_code_and_side_words_like_bones(slicer_
     assert parameters["sensitivity"] == ["R", "capitate"]
     assert parameters["maps"]["bone_sides"] == ["capitate:R"]
     assert (out / "maps" / "right_capitate.vtk").is_file()
+
+
+def test_a_given_sensitivity_bone_side_that_the_table_lacks_is_refused_before_any_spectrum(
+        monkeypatch, tmp_path, capsys):
+    """--sensitivity capitate:X ran the whole study and only noted 'sensitivity grid
+    skipped: no meshes for side 'X'', while --maps femur:R was refused at once."""
+    table = make_carpal_cohort(n_female=3, n_male=3, n_vertices=102, bones=["cap", "lun"])
+    _never_solve(monkeypatch)
+    present = "(BONE:SIDE of the meshes: cap:R, lun:R, cap:L, lun:L)"
+    for pair, shown in [(("X", "capitate"), "capitate:X"), (("R", "hma"), "hma:R")]:
+        with pytest.raises(ValueError, match=re.escape(
+                f"sensitivity: bone-side {shown} not in the table {present}")):
+            run_study(table, **{**GPS_STUDY, "sensitivity": pair})
+    with pytest.raises(ValueError, match=re.escape(
+            "sensitivity: bone-side ham:pooled not in the table (BONE:SIDE of the meshes: "
+            "cap:pooled, lun:pooled)")):
+        run_study(table, **{**GPS_STUDY, "sensitivity": ("R", "ham"), "sides": "pooled"})
+    monkeypatch.setattr("sklearn_gsgw.cli.demo.make_carpal_cohort", lambda **kwargs: table)
+    out = tmp_path / "cli"
+    assert main(["demo", "--quick", "--out", str(out), "--no-figures", "--quiet",
+                 "--sensitivity", "capitate:X"]) == 1
+    assert capsys.readouterr().err.strip() == (
+        f"gsgw: error: sensitivity: bone-side capitate:X not in the table {present}")
+    assert not out.exists()
+
+
+def test_a_given_sensitivity_bone_side_with_untestable_groups_skips_the_grid_with_a_note(
+        table):
+    right_men = (table["side"] == "R") & (table["sex"] == "M")
+    one_man = table[~right_men | (table["subject"] == table.loc[right_men, "subject"].iat[0])]
+    result = run_study(one_man, **{**GPS_STUDY, "n_components": 2, "sensitivity": ("R", "lun"),
+                                   "sensitivity_resolutions": (3,),
+                                   "sensitivity_n_eigs": (6, 8)})
+    assert result.sensitivity is None
+    assert "sensitivity grid skipped: Right wrist, Lunate has group sizes {'F': 3, 'M': 1}, " \
+           "not two or more groups of at least 2" in result.notes

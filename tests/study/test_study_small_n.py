@@ -208,10 +208,10 @@ def test_cli_sensitivity_option_and_an_absent_bone_side(tmp_path, capsys, monkey
     parameters = json.loads((out / "parameters.json").read_text())
     assert parameters["sensitivity"] == ["L", "lun"]
     assert main(["demo", "--quick", "--out", str(out), "--no-figures", "--quiet",
-                 "--overwrite", "--n-permutations", "19", "--sensitivity", "hma:R"]) == 0
-    notes = json.loads((out / "parameters.json").read_text())["notes"]
-    assert any("sensitivity grid skipped: no meshes for side 'R', bone 'hma' (bone:side "
-               "pairs present: cap:R, lun:R, cap:L, lun:L)" in n for n in notes)
+                 "--overwrite", "--n-permutations", "19", "--sensitivity", "hma:R"]) == 1
+    assert capsys.readouterr().err.strip() == (
+        "gsgw: error: sensitivity: bone-side hma:R not in the table (BONE:SIDE of the "
+        "meshes: cap:R, lun:R, cap:L, lun:L)")
     assert main(["demo", "--quick", "--out", str(out), "--sensitivity", "ham"]) == 2
     assert "expected BONE:SIDE (e.g. ham:R), auto or none" in capsys.readouterr().err
 
