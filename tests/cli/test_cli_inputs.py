@@ -366,3 +366,48 @@ def test_a_missing_covariate_or_group_says_how_to_fix_it(tmp_path, capsys):
     assert code == 1
     assert err == (f"gsgw: error: group column 'sex' is missing for 1 subject(s): 90002; "
                    f"fill it in {metadata}\n")
+
+
+# --------------------------------------------------------------------------- describe's outputs
+
+
+def test_describe_checks_where_it_writes_before_it_describes(tmp_path, capsys, monkeypatch):
+    """gsgw describe MESH --out missing_folder/x.ply printed the whole report, then failed
+    with "the folder missing_folder does not exist"."""
+    path = save_mesh(make_carpal_cohort(n_female=1, n_male=0, n_vertices=102,
+                                        bones=["lun"])["mesh"].iloc[0], tmp_path / "lunate.ply")
+    monkeypatch.chdir(tmp_path)
+    missing = Path("missing_folder")
+    refusals = {
+        ("--out", missing / "x.ply"): "gsgw: error: missing_folder/x.ply: the folder "
+                                      "missing_folder does not exist; create it or choose "
+                                      "another --out",
+        ("--save", missing / "gsgw.csv"): "gsgw: error: missing_folder/gsgw.csv: the folder "
+                                          "missing_folder does not exist; create it or "
+                                          "choose another --save",
+        ("--out", Path("x.xyz")): "gsgw: error: x.xyz: --out cannot write '.xyz'; it writes "
+                                  ".vtk, .vtp, .ply, .stl, .obj, .off",
+        ("--out", path): f"gsgw: error: {path}: --out is the input file; write the mesh to "
+                         "another file",
+    }
+    for (option, target), message in refusals.items():
+        code, out, err = run(["describe", path, option, target, "--n-eigs", "5",
+                              "--resolution", "3"], capsys)
+        assert (code, out, err.strip()) == (1, "", message)
+    assert not missing.exists()
+    code, out, err = run(["describe", path, "--out", "x.ply", "--save", "gsgw.csv",
+                          "--n-eigs", "5", "--resolution", "3"], capsys)
+    assert code == 0, err
+    assert "mesh written to x.ply" in out and "GSGW written to gsgw.csv" in out
+    assert Path("x.ply").is_file() and Path("gsgw.csv").is_file()
+
+
+def test_describe_refuses_a_file_in_the_output_path_before_it_describes(tmp_path, capsys):
+    path = tmp_path / "lunate.iv"
+    write_mesh_iv(path, make_carpal_cohort(n_female=1, n_male=0, n_vertices=102,
+                                      bones=["lun"])["mesh"].iloc[0])
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("not a folder")
+    code, out, err = run(["describe", path, "--out", a_file / "x.ply"], capsys)
+    assert (code, out) == (1, "")
+    assert f"{a_file}: cannot write the mesh there; choose another --out (" in err
