@@ -91,13 +91,15 @@ def _status(args, text: str) -> None:
 
 def _cohort_line(table, unmatched: str = "") -> str:
     """What the run is about to process: meshes, subjects, bones and sides, and the mesh
-    files of DATA it leaves out."""
+    files of DATA it leaves out. It comes before run_study's checks of the table and the
+    options, which may still refuse the run, so it says that they come first."""
     counts = {column: table[column].nunique() for column in ("subject", "bone", "side")
               if column in table.columns}
     what = ", ".join(f"{n} {column}{'s' if n != 1 else ''}" for column, n in counts.items())
     meshes = f"{len(table)} mesh{'es' if len(table) != 1 else ''}"
     left_out = f"; {unmatched}" if unmatched else ""
-    return f"{meshes} ({what}){left_out}; computing the spectra, then the tests"
+    return (f"{meshes} ({what}){left_out}; checking the table, then computing the spectra "
+            "and the tests")
 
 
 def _pvalue_cells(table: pd.DataFrame) -> pd.DataFrame:

@@ -232,7 +232,8 @@ def test_the_start_line_names_the_mesh_files_that_do_not_match(one_sided, tmp_pa
     start = next(line for line in err.splitlines() if "computing the spectra" in line)
     assert start == (f"gsgw: 8 meshes (4 subjects, 2 bones, 2 sides); 1 mesh file(s) under "
                      f"{extra} do not match --pattern and are not studied: 14819_cap_R.iv "
-                     "(--strict refuses them); computing the spectra, then the tests")
+                     "(--strict refuses them); checking the table, then computing the "
+                     "spectra and the tests")
     code, _, err = run([*argv, "--strict", "--overwrite"], capsys)
     assert code == 1 and "1 mesh file name(s) do not match pattern" in err
     assert err.rstrip().endswith("(strict): 14819_cap_R.iv")

@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from sklearn_gsgw.cli import main
@@ -82,6 +83,32 @@ def test_the_run_says_what_it_processes_and_when_it_writes_the_report(database, 
     assert "gsgw:" not in out  # stage lines on stderr, the summary on stdout
     assert main([*_study_argv(database, tmp_path / "quiet")]) == 0
     assert "gsgw:" not in capsys.readouterr().err
+
+
+def test_a_run_refused_by_its_checks_never_said_it_was_computing_the_spectra(database,
+                                                                            tmp_path, capsys):
+    # before: "gsgw: 24 meshes (...); computing the spectra, then the tests", then the refusal
+    root, metadata = database
+    argv = [a for a in _study_argv(database, tmp_path / "out", "--maps", "femur:R")
+            if a != "--quiet"]
+    assert main(argv) == 1
+    assert capsys.readouterr().err.splitlines() == [
+        "gsgw: 24 meshes (6 subjects, 2 bones, 2 sides); checking the table, then computing "
+        "the spectra and the tests",
+        "gsgw: error: maps: bone-side(s) femur:R not in the table (BONE:SIDE of the meshes: "
+        "ham:L, lun:L, ham:R, lun:R)"]
+    labels = pd.read_csv(metadata, dtype=str)
+    labels.loc[labels.index[0], "sex"] = labels["sex"].iat[0] + "\u200b"  # 'F' and 'F\u200b'
+    relabelled = tmp_path / "relabelled.csv"
+    labels.to_csv(relabelled, index=False)
+    argv = [a for a in _study_argv((root, relabelled), tmp_path / "out") if a != "--quiet"]
+    assert main(argv) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == ("gsgw: 24 meshes (6 subjects, 2 bones, 2 sides); checking the "
+                        "table, then computing the spectra and the tests")
+    assert len(lines) == 2 and lines[1].startswith("gsgw: error: group column 'sex' has labels "
+                                                   "that differ only in case")
+    assert "LBO spectra" not in "\n".join(lines)
 
 
 def test_skipped_meshes_are_summarised_on_stderr_even_when_quiet(table, tmp_path, capsys):
