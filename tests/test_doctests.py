@@ -30,9 +30,6 @@ import pytest
 
 import sklearn_gsgw
 
-#: Modules that are not imported here: ``__main__`` runs the command line when imported.
-_NOT_IMPORTED = {"sklearn_gsgw.__main__"}
-
 _FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 API_RST = Path(__file__).resolve().parents[1] / "docs" / "api.rst"
@@ -45,8 +42,7 @@ _EXAMPLES_SECTION = re.compile(r"^Examples\n-{8,}\n(.*?)(?=^\S[^\n]*\n-{3,}$|\Z)
 def _module_names() -> list[str]:
     names = ["sklearn_gsgw"]
     for info in pkgutil.walk_packages(sklearn_gsgw.__path__, prefix="sklearn_gsgw."):
-        if info.name not in _NOT_IMPORTED:
-            names.append(info.name)
+        names.append(info.name)
     return sorted(names)
 
 
