@@ -6,13 +6,12 @@ The functions take the arrays of a mesh, vertices ``V`` of shape (m, 3) and tria
 checks (:func:`~sklearn_gsgw.mesh.check_mesh`) come first, these do not validate. For a
 triangle ``(v0, v1, v2)`` the cross product ``c = (v1 - v0) x (v2 - v0)`` has length
 twice its area and points along its orientation (outwards for a closed mesh of positive
-signed volume). Vertex normals come from libigl (``igl.per_vertex_normals``, area
-weighted). :func:`mirror_mesh` turns a left bone into a right one.
+signed volume); a vertex normal sums the ``c`` of its triangles (area weighted).
+:func:`mirror_mesh` turns a left bone into a right one.
 """
 
 from __future__ import annotations
 
-import igl
 import numpy as np
 
 from .._trimesh import TriMesh
@@ -149,8 +148,9 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Unit area-weighted vertex normals, pointing outwards.
 
-    ``n_i = sum_f c_f / |sum_f c_f|`` over the triangles ``f`` of vertex ``i``
-    (``igl.per_vertex_normals``: each triangle's unit normal weighted by its area),
+    ``n_i = sum_f c_f / |sum_f c_f|`` over the triangles ``f`` of vertex ``i`` (each
+    triangle's unit normal weighted by its area; computed here, as libigl's
+    ``per_vertex_normals`` weights by area or by angle depending on its version),
     negated for a mesh of negative :func:`signed_volume` as in :func:`face_normals`. A
     vertex in no triangle has the normal 0.
 
@@ -181,9 +181,13 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     >>> bool(np.allclose(vertex_normals(V, F[:, ::-1]), N, rtol=0, atol=1e-15))
     True
     """
-    normals = np.asarray(igl.per_vertex_normals(np.ascontiguousarray(V, dtype=np.float64),
-                                                np.ascontiguousarray(F, dtype=np.int64)))
-    normals = np.nan_to_num(normals)
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    c = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    sums = np.column_stack([np.bincount(F.ravel(), weights=np.repeat(c[:, k], 3),
+                                        minlength=len(V)) for k in range(3)])
+    lengths = np.linalg.norm(sums, axis=1, keepdims=True)
+    normals = np.divide(sums, lengths, out=np.zeros_like(sums), where=lengths > 0)
     return -normals if signed_volume(V, F) < 0 else normals
 
 
