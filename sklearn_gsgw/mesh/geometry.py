@@ -21,6 +21,11 @@ __all__ = ["face_areas", "face_normals", "mirror_mesh", "principal_axes", "signe
            "vertex_areas", "vertex_normals"]
 
 
+def _doubled_area_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """``c = (v1 - v0) x (v2 - v0)`` of every triangle, shape (n, 3)."""
+    return np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+
+
 def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Triangle areas ``|(v1 - v0) x (v2 - v0)| / 2``.
 
@@ -41,8 +46,7 @@ def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     >>> face_areas(V, np.array([[0, 1, 2], [0, 1, 3]]))
     array([3., 1.])
     """
-    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]),
-                                axis=1)
+    return 0.5 * np.linalg.norm(_doubled_area_normals(V, F), axis=1)
 
 
 def vertex_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -140,7 +144,7 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     >>> bool(np.array_equal(face_normals(V, F[:, ::-1]), face_normals(V, F)))
     True
     """
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n = _doubled_area_normals(V, F)
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     return -n if signed_volume(V, F) < 0 else n
 
@@ -183,7 +187,7 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    c = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    c = _doubled_area_normals(V, F)
     sums = np.column_stack([np.bincount(F.ravel(), weights=np.repeat(c[:, k], 3),
                                         minlength=len(V)) for k in range(3)])
     lengths = np.linalg.norm(sums, axis=1, keepdims=True)
