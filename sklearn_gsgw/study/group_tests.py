@@ -23,7 +23,7 @@ from .names import bone_label, ordered_bones, ordered_sides, side_label
 
 __all__ = ["ALPHA", "AUTO_N_COMPONENTS", "MIN_DEN_DF", "TESTS", "Outcome", "PlannedTest",
            "auto_n_components", "dispersion_check", "model_formula", "n_components_cap",
-           "plan_tests", "run_test"]
+           "plan_tests", "run_test", "testability"]
 
 #: ``run_study(test=...)``: the MANOVA after PCA, or PERMANOVA on the descriptor matrix.
 TESTS = ("manova", "permanova")
@@ -250,6 +250,16 @@ def _pca_note(k, requested, n_components, n_features, n_samples, counts, n_covar
     return ""
 
 
+def testability(meta, rows, y, covariates=()) -> tuple[int, str]:
+    """``(n_covariates, why)`` of the subjects ``rows`` of ``meta`` in groups ``y``: the
+    encoded covariate columns, and why they cannot be tested (``"not tested: ..."``: one
+    group, a group of fewer than :data:`MIN_GROUP_SIZE`, no residual degree of freedom, a
+    covariate that cannot be encoded there), or ``""`` when they can."""
+    labels, counts = np.unique(y, return_counts=True)
+    n_covariates, why = _covariate_columns(meta, rows, covariates)
+    return n_covariates, why or _untestable(labels, counts, len(rows), n_covariates)
+
+
 def plan_tests(meta, features, group_column, n_components, *, covariates=(),
                test="manova", statistic="wilks") -> list[PlannedTest]:
     """One :class:`PlannedTest` per (side, bone, descriptor), sides and bones in table order.
@@ -264,8 +274,7 @@ def plan_tests(meta, features, group_column, n_components, *, covariates=(),
             rows = subject_rows(meta, side, bone)
             y = meta[group_column].to_numpy()[rows]
             labels, counts = np.unique(y, return_counts=True)
-            n_covariates, why = _covariate_columns(meta, rows, covariates)
-            why = why or _untestable(labels, counts, len(rows), n_covariates)
+            n_covariates, why = testability(meta, rows, y, covariates)
             sizes = ";".join(f"{a}:{c}" for a, c in zip(labels, counts, strict=True))
             requested = (0 if why or test != "manova" else requested_n_components(
                 n_components, len(rows), len(labels), n_covariates, statistic))

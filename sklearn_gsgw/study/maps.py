@@ -45,10 +45,9 @@ from ..mesh import repair_mesh
 from ..procrustes import similarity_procrustes
 from ..shape_model import ShapeModel
 from ..stats import VertexwiseGroupTest
-from ..stats.design import encode_covariates
 from .cohort_checks import unit_factor, unit_fix
 from .coordinate_systems import map_coordinate_system
-from .group_tests import ALPHA, MIN_GROUP_SIZE, bone_side_seed
+from .group_tests import ALPHA, bone_side_seed, testability
 from .names import bone_sides_as_written, ordered_bones, ordered_sides
 from .spectra import task_mesh
 
@@ -336,29 +335,6 @@ def _size_check(plan, solved) -> tuple[np.ndarray, np.ndarray, pd.DataFrame]:
     return sizes, ~out, left_out
 
 
-def _unmappable(y, kept, covariates) -> str:
-    """Why the kept meshes cannot be mapped (a group of fewer than ``MIN_GROUP_SIZE``, no
-    residual degree of freedom, covariates that cannot be encoded), or ``""``."""
-    labels = np.unique(y)
-    counts = [int(np.count_nonzero(y[kept] == g)) for g in labels]
-    sizes = ", ".join(f"{g}: {c}" for g, c in zip(labels, counts, strict=True))
-    small = [str(g) for g, c in zip(labels, counts, strict=True) if c < MIN_GROUP_SIZE]
-    if small:
-        return (f"group{'s' if len(small) > 1 else ''} {', '.join(small)} "
-                f"{'have' if len(small) > 1 else 'has'} fewer than {MIN_GROUP_SIZE} "
-                f"subjects (group sizes {sizes})")
-    n, n_covariates = int(kept.sum()), 0
-    if covariates is not None:
-        try:
-            n_covariates = encode_covariates(covariates, n).n_columns
-        except ValueError as exc:
-            return str(exc)
-    if n - len(labels) - n_covariates < 1:
-        return (f"{n} subjects leave no residual degree of freedom for {len(labels)} "
-                f"groups and {n_covariates} covariate column(s)")
-    return ""
-
-
 def _left_out_note(plan, left_out: pd.DataFrame, n: int, why: str) -> str:
     """The note on the meshes of a bone-side left out for their size."""
     where, k = f"{plan.bone}:{plan.side}", len(left_out)
@@ -366,8 +342,8 @@ def _left_out_note(plan, left_out: pd.DataFrame, n: int, why: str) -> str:
                        for row in left_out.itertuples(index=False))
     if why:
         return (f"maps: {where} not mapped: {k} of its {n} meshes {'is' if k == 1 else 'are'}"
-                f" of another size and left out ({meshes}), and without "
-                f"{'it' if k == 1 else 'them'} {why}; the group tests keep every mesh")
+                f" of another size and left out ({meshes}); without "
+                f"{'it' if k == 1 else 'them'}: {why}; the group tests keep every mesh")
     return (f"maps: {where}: {k} of {n} meshes left out of the map (template, mean, shape "
             f"model and vertex-wise test) for {'its' if k == 1 else 'their'} size, so that "
             f"the map is in one unit: {meshes}. The map is made of the other {n - k}; the "
@@ -394,7 +370,9 @@ def run_maps(solved, tested, settings, notes: list) -> dict:
         rows = np.asarray(plan.rows)[kept]
         covariates = (meta.iloc[rows][list(settings.covariates)].reset_index(drop=True)
                       if settings.covariates else None)
-        why = "" if kept.all() else _unmappable(plan.y, kept, covariates)
+        why = "" if kept.all() else testability(meta, rows, plan.y[kept],
+                                                settings.covariates)[1].removeprefix(
+                                                    "not tested: ")
         if len(left_out):
             notes.append(_left_out_note(plan, left_out, len(kept), why))
         if why:

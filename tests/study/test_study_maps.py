@@ -345,4 +345,4 @@ def test_a_bone_side_whose_group_falls_below_two_without_the_odd_mesh_is_not_map
     note, = [n for n in result.notes if "not mapped" in n]
     assert note.startswith("maps: tpm:R not mapped: 1 of its 6 meshes is of another size")
     assert "mesh.vertices * 1000" in note
-    assert "group F has fewer than 2 subjects (group sizes F: 1, M: 4)" in note
+    assert "without it: group F with fewer than 2 subjects (group sizes F: 1, M: 4)" in note
