@@ -154,7 +154,7 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
     ``n_i = sum_f c_f / |sum_f c_f|`` over the triangles ``f`` of vertex ``i`` (each
     triangle's unit normal weighted by its area; computed here, as libigl's
-    ``per_vertex_normals`` weights by area or by angle depending on its version),
+    ``per_vertex_normals`` weights the triangles equally in 2.5 and by area later),
     negated for a mesh of negative :func:`signed_volume` as in :func:`face_normals`. A
     vertex in no triangle has the normal 0.
 
