@@ -47,7 +47,8 @@ from .plotting import figure_to_png
 from .report_figures import FIGURE_CAPTIONS, make_figures
 from .report_maps import make_map_figures
 from .report_methods import methods_text
-from .report_pages import html_page, markdown_page
+from .report_pages import html_page, html_sections, markdown_page
+from .report_style import embedded_image
 from .report_tables import format_pvalue
 from .result import StudyResult
 
@@ -282,15 +283,17 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
         save("sensitivity.csv", result.sensitivity.to_csv())
     if result.maps:
         written.update(write_map_files(result.maps, out, save))
-    pngs, figure_files, drawing = {}, {}, 0.0
+    pngs, images, figure_files, drawing = {}, {}, {}, 0.0
     if figures:
         drawing = time.perf_counter()
         for name, figure in {**make_figures(result), **make_map_figures(result)}.items():
             pngs[name] = figure_to_png(figure, dpi=dpi)
+            images[name] = embedded_image(pngs[name])
             figure_files[name] = f"figures/{name}.png"
         drawing = time.perf_counter() - drawing
         for name, path in figure_files.items():
             save(path, data=pngs[name])
+    sections = html_sections(result, images)  # the 3-D view of the maps is built here
     timings = report_timings(result.timings, drawing,
                              time.perf_counter() - started - drawing)
     save("parameters.json", json.dumps(dict(result.parameters, timings=timings,
@@ -298,5 +301,5 @@ def write_report(result: StudyResult, out_dir, *, figures: bool = True, dpi: int
     save("report.md", markdown_page(result, figure_files, timings))
     for path in _stale_files(out, written):
         path.unlink()
-    save("report.html", html_page(result, pngs, timings))
+    save("report.html", html_page(result, images, timings, sections=sections))
     return ReportFiles(written, timings)

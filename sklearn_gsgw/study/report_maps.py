@@ -282,7 +282,7 @@ def maps_markdown(result, figure_files: dict) -> list[str]:
     return parts
 
 
-def maps_html(result, pngs: dict) -> list[str]:
+def maps_html(result, images: dict) -> list[str]:
     """The HTML fragments of the maps section of ``report.html`` (none without maps)."""
     if not result.maps:
         return []
@@ -291,6 +291,6 @@ def maps_html(result, pngs: dict) -> list[str]:
     for side, maps in _by_side(result).items():
         parts += [html_grid(_summary_grid(maps, side)), html_grid(_qc_grid(maps, side))]
     parts.append(_view_html(result))
-    parts += [html_figure(name, png, captions[name]) for name, png in pngs.items()
+    parts += [html_figure(name, image, captions[name]) for name, image in images.items()
               if name in captions]
     return parts

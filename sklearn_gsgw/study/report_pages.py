@@ -30,7 +30,7 @@ from .report_style import html_document, html_figure
 from .report_tables import html_grid, markdown_grid
 from .result import StudyResult
 
-__all__ = ["html_page", "markdown_page"]
+__all__ = ["html_page", "html_sections", "markdown_page"]
 
 
 def _model_line(result: StudyResult) -> str:
@@ -175,20 +175,20 @@ def _html_sides(result: StudyResult) -> list[str]:
     return parts
 
 
-def html_page(result: StudyResult, pngs: dict, timings: dict | None = None) -> str:
-    """``report.html``, self-contained; ``pngs`` maps figure names to their PNG bytes,
-    ``timings`` (default ``result.timings``) are the stage timings shown."""
-    timings = result.timings if timings is None else timings
+def html_sections(result: StudyResult, images: dict) -> list[str]:
+    """The sections of ``report.html`` before its timings (the tables, the figures, the
+    maps with their 3-D view, methods, QC and notes): HTML fragments. ``images`` maps
+    figure names to their ``data:`` URIs (:func:`~.report_style.embedded_image`)."""
     parts = [f"<h1>{html.escape(_title(result))}</h1>",
              f"<p>{html.escape(_summary_line(result))}</p>", *_html_sides(result)]
     if result.sensitivity is not None:
         parts += ["<h2>Parameter sensitivity</h2>", html_grid(sensitivity_grid_table(result))]
-    if pngs:
+    if images:
         captions = figure_captions(result)
         parts.append("<h2>Figures</h2>")
-        parts += [html_figure(name, png, captions[name]) for name, png in pngs.items()
+        parts += [html_figure(name, image, captions[name]) for name, image in images.items()
                   if name in captions]
-    parts += maps_html(result, pngs)
+    parts += maps_html(result, images)
     parts += ["<h2>Methods</h2>", f'<p class="methods">{html.escape(methods_text(result))}</p>']
     if result.maps:
         parts.append(f'<p class="methods">{html.escape(maps_methods(result))}</p>')
@@ -197,6 +197,16 @@ def html_page(result: StudyResult, pngs: dict, timings: dict | None = None) -> s
     if result.notes:
         parts += ['<h2>Notes</h2><ul class="notes">']
         parts += [f"<li>{html.escape(n)}</li>" for n in result.notes] + ["</ul>"]
+    return parts
+
+
+def html_page(result: StudyResult, images: dict, timings: dict | None = None, *,
+              sections: list[str] | None = None) -> str:
+    """``report.html``, self-contained: :func:`html_sections` (or ``sections``, built
+    before the timings were taken, so that they count their time) and the stage
+    ``timings`` (default ``result.timings``)."""
+    timings = result.timings if timings is None else timings
+    parts = list(html_sections(result, images) if sections is None else sections)
     if timings:
         parts += ['<h2>Timings</h2><ul class="notes">']
         parts += [f"<li>{html.escape(line[2:])}</li>" for line in _timing_lines(timings)]

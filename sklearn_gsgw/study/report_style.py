@@ -53,8 +53,9 @@ def embedded_image(png: bytes) -> str:
     return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
 
 
-def html_figure(name: str, png: bytes, caption: str) -> str:
-    """``<figure id="fig-{name}">``: the embedded image and its caption."""
+def html_figure(name: str, image: str, caption: str) -> str:
+    """``<figure id="fig-{name}">``: the image (its ``data:`` URI, :func:`embedded_image`)
+    and its caption."""
     return (f'<figure id="fig-{name}"><img alt="{html.escape(name)}" '
-            f'src="{embedded_image(png)}"><figcaption>{html.escape(caption)}'
+            f'src="{image}"><figcaption>{html.escape(caption)}'
             f"</figcaption></figure>")

@@ -52,6 +52,7 @@ def test_a_png_smaller_than_its_webp_is_kept():
 
 
 def test_the_figure_element_escapes_its_caption():
-    html = report_style.html_figure("codes", _shaded_png(), "M < F & more")
-    assert html.startswith('<figure id="fig-codes"><img alt="codes" src="data:image/')
+    image = report_style.embedded_image(_shaded_png())
+    html = report_style.html_figure("codes", image, "M < F & more")
+    assert html.startswith(f'<figure id="fig-codes"><img alt="codes" src="{image}">')
     assert html.endswith("<figcaption>M &lt; F &amp; more</figcaption></figure>")

@@ -217,7 +217,15 @@ def test_cli_sensitivity_option_and_an_absent_bone_side(tmp_path, capsys, monkey
     assert "expected BONE:SIDE (e.g. ham:R), auto or none" in capsys.readouterr().err
 
 
-def test_the_reports_total_covers_every_stage(tmp_path):
+def test_the_reports_total_covers_every_stage(tmp_path, monkeypatch):
+    import sklearn_gsgw.study.report_pages as report_pages
+
+    def slow_maps_html(*args):  # the 3-D view of many maps takes about a second
+        time.sleep(1.0)
+        return maps_html(*args)
+
+    maps_html = report_pages.maps_html
+    monkeypatch.setattr(report_pages, "maps_html", slow_maps_html)
     table = make_carpal_cohort(n_female=3, n_male=3, n_vertices=202, bones=["cap"])
     table.attrs["timings"] = {"loading": 1.5}
     started = time.perf_counter()
