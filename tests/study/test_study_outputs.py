@@ -88,7 +88,7 @@ def test_an_interrupted_write_leaves_no_complete_looking_report(result, tmp_path
     out = tmp_path / "out"
     write_report(result, out, figures=False)
 
-    def interrupted(*args):
+    def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(report_module, "html_page", interrupted)
