@@ -84,7 +84,7 @@ def main() -> None:
         assert any(Path(out).iterdir())
     versions = {name: importlib.metadata.version(name) for name in
                 ("numpy", "scipy", "scikit-learn", "pandas", "statsmodels", "libigl", "joblib",
-                 "threadpoolctl", "matplotlib", "tqdm")}
+                 "threadpoolctl", "matplotlib", "pillow", "tqdm")}
     print("smoke test passed with", ", ".join(f"{k} {v}" for k, v in versions.items()))
 
 

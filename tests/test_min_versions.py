@@ -34,6 +34,7 @@ def test_every_core_dependency_is_pinned_to_its_floor(min_versions):
     assert by_name["pandas"] == "2.1"  # DataFrame.map
     assert by_name["numpy"] == "1.25"  # numpy.exceptions
     assert by_name["cholespy"] == "2.0"  # the CHOLMOD backend, where wheels exist
+    assert by_name["pillow"] == "9.3"  # the WebP figures of report.html
 
 
 def test_pins_keep_extras_and_markers_and_refuse_a_missing_floor(min_versions):

@@ -34,10 +34,11 @@ MIN_GROUP_SIZE = 2
 #: Significance level of the report's marks and of the dispersion warning.
 ALPHA = 0.05
 
-#: A MANOVA F with fewer denominator degrees of freedom than this is marked ``[df]``: its
-#: critical value is large (F(0.95; 4, 4) = 6.4, F(0.95; 4, 1) = 225, against 2.4 in
-#: the limit), and its p
-#: rests on normality.
+#: A MANOVA whose F has fewer denominator degrees of freedom than this is flagged
+#: (``few_df``, ``[df]``): its p then rests on multivariate normality with almost nothing
+#: left to estimate the within-group covariance (one outlying subject can decide it), and
+#: its critical value is large (F(0.95; 4, 4) = 6.4, F(0.95; 4, 1) = 225, against 2.4 in
+#: the limit). ``n_components="auto"`` keeps at least this many.
 MIN_DEN_DF = 5
 
 #: ``n_components="auto"`` takes at most this many PCA components.

@@ -19,7 +19,6 @@ TEST_COLUMNS = {
 }
 METHODS = {"holm": "Holm", "fdr_bh": "BH"}
 
-
 #: The text a cohort flag adds to the ``note`` column, by kind.
 FLAG_TEXTS = {"units": "units? surface areas span an implausible range (see the notes)",
               "resolution": "vertex counts differ (see the notes)"}
