@@ -80,7 +80,7 @@ def vertex_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
-    """``sum_f v0 . (v1 x v2) / 6`` over the triangles: the enclosed volume of a closed
+    """``sum_f det[v0, v1, v2] / 6`` over the triangles: the enclosed volume of a closed
     mesh, positive when its triangles face outwards, negative when they face inwards.
 
     Parameters
