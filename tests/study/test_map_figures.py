@@ -19,7 +19,7 @@ from sklearn_gsgw.study.map_figures import (
 )
 from sklearn_gsgw.study.map_surface import area_share, outline
 from sklearn_gsgw.study.plotting import _new_figure, figure_to_png
-from tests.helpers.meshes import ellipsoid_bone, outward_face_normals, turned_capitate
+from tests.helpers.meshes import outward_face_normals
 
 #: The screen axes (right, up) each default view must show, in the principal frame: +x to
 #: the right in the views along the short and the middle axis, z up in those along x.
@@ -29,16 +29,6 @@ SCREENS = {"from +z (short axis)": ([1, 0, 0], [0, 1, 0]),
            "from -z (short axis)": ([1, 0, 0], [0, -1, 0]),
            "from -y (middle axis)": ([1, 0, 0], [0, 0, 1]),
            "from -x (long axis)": ([0, -1, 0], [0, 0, 1])}
-
-
-@pytest.fixture(scope="module")
-def bone():
-    return ellipsoid_bone()
-
-
-@pytest.fixture(scope="module")
-def capitate():
-    return turned_capitate()
 
 
 def _panels(figure):

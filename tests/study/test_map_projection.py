@@ -10,17 +10,7 @@ from mpl_toolkits.mplot3d import proj3d
 from sklearn_gsgw.study.map_projection import VIEWS, _camera, principal_frame
 from sklearn_gsgw.study.map_surface import outline
 from sklearn_gsgw.study.plotting import _new_figure
-from tests.helpers.meshes import ellipsoid_bone, outward_face_normals, turned_capitate
-
-
-@pytest.fixture(scope="module")
-def bone():
-    return ellipsoid_bone()
-
-
-@pytest.fixture(scope="module")
-def capitate():
-    return turned_capitate()
+from tests.helpers.meshes import outward_face_normals
 
 
 @pytest.mark.parametrize("shape", ["ellipsoid", "capitate"])
